@@ -1,0 +1,280 @@
+//! The 2-link flexible joint robot of the paper (Spong model), Eqs.(1), (2), (3), (59) and Table 1.
+//!
+//! Angles are measured from the horizontal x axis of the base frame; gravity acts along −y, in the
+//! plane of motion, as Eq.(59)'s g(q) implies. Link i has length lᵢ, its centre of mass at distance rᵢ
+//! from joint i, mass mᵢ and inertia Iᵢ about its centre of mass.
+
+use nalgebra::{Matrix2, Matrix2x3, Vector2, Vector3};
+
+/// Physical parameters of the 2-link FJR (the "true" plant, or what a controller believes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FjrParams {
+    /// Link lengths l₁, l₂ \[m\] (Table 1: 0.5, 0.5).
+    pub link_length: Vector2<f64>,
+    /// Distances r₁, r₂ from joint to link centre of mass \[m\] (Table 1: 0.2, 0.2).
+    pub com_distance: Vector2<f64>,
+    /// Link masses m₁, m₂ \[kg\] (Table 1: 2, 2).
+    pub link_mass: Vector2<f64>,
+    /// Link inertias I₁, I₂ about the centre of mass \[kg·m²\] (Table 1: 0.5, 0.5).
+    pub link_inertia: Vector2<f64>,
+    /// Link-side viscous friction d_q1, d_q2 \[N·m·s/rad\] (Table 1: 0.2, 0.2).
+    pub link_damping: Vector2<f64>,
+    /// Joint stiffness k₁, k₂ \[N·m/rad\] (Table 1: 100, 100).
+    pub stiffness: Vector2<f64>,
+    /// Motor (rotor, reflected) inertias B₁, B₂ \[kg·m²\] (Table 1: 1.5, 1.5).
+    pub motor_inertia: Vector2<f64>,
+    /// Motor-side viscous friction d_θ1, d_θ2 \[N·m·s/rad\] (Table 1: 0.2, 0.2).
+    pub motor_damping: Vector2<f64>,
+    /// Gravitational acceleration \[m/s²\] (9.81).
+    pub gravity: f64,
+}
+
+impl FjrParams {
+    /// Table 1 of the paper with g = 9.81 m/s².
+    pub fn paper() -> Self {
+        Self {
+            link_length: Vector2::new(0.5, 0.5),
+            com_distance: Vector2::new(0.2, 0.2),
+            link_mass: Vector2::new(2.0, 2.0),
+            link_inertia: Vector2::new(0.5, 0.5),
+            link_damping: Vector2::new(0.2, 0.2),
+            stiffness: Vector2::new(100.0, 100.0),
+            motor_inertia: Vector2::new(1.5, 1.5),
+            motor_damping: Vector2::new(0.2, 0.2),
+            gravity: 9.81,
+        }
+    }
+
+    /// Eq.(59): link-side inertia matrix M(q), symmetric positive definite.
+    ///
+    /// M₁₁ = m₁r₁² + m₂(l₁² + r₂² + 2l₁r₂cos q₂) + I₁ + I₂,
+    /// M₁₂ = M₂₁ = m₂(r₂² + l₁r₂cos q₂) + I₂, M₂₂ = m₂r₂² + I₂.
+    pub fn inertia(&self, q: &Vector2<f64>) -> Matrix2<f64> {
+        let (l1, r1, r2) = (self.link_length.x, self.com_distance.x, self.com_distance.y);
+        let (m1, m2) = (self.link_mass.x, self.link_mass.y);
+        let (i1, i2) = (self.link_inertia.x, self.link_inertia.y);
+        let c2 = q.y.cos();
+        let m11 = m1 * r1 * r1 + m2 * (l1 * l1 + r2 * r2 + 2.0 * l1 * r2 * c2) + i1 + i2;
+        let m12 = m2 * (r2 * r2 + l1 * r2 * c2) + i2;
+        let m22 = m2 * r2 * r2 + i2;
+        Matrix2::new(m11, m12, m12, m22)
+    }
+
+    /// Eq.(59): Coriolis and centripetal torque C(q, q̇)q̇.
+    ///
+    /// With h = m₂l₁r₂ sin q₂ the paper's C gives C q̇ = (−2h q̇₁q̇₂ − h q̇₂², h q̇₁²), the same vector as
+    /// the Christoffel form (the paper's C is not the skew-symmetric choice, but only C q̇ enters (1)).
+    pub fn coriolis(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Vector2<f64> {
+        let h = self.link_mass.y * self.link_length.x * self.com_distance.y * q.y.sin();
+        Vector2::new(-2.0 * h * dq.x * dq.y - h * dq.y * dq.y, h * dq.x * dq.x)
+    }
+
+    /// Eq.(59): gravity torque g(q).
+    pub fn gravity_torque(&self, q: &Vector2<f64>) -> Vector2<f64> {
+        gravity_regressor(q) * self.gravity_parameters()
+    }
+
+    /// Eq.(3): the true gravity parameters p_q = ((m₁r₁ + m₂l₁)g, m₂r₂g, m₂r₂g) such that
+    /// g(q) = Y_q(q) p_q with [`gravity_regressor`].
+    pub fn gravity_parameters(&self) -> Vector3<f64> {
+        let g = self.gravity;
+        let (m1, m2) = (self.link_mass.x, self.link_mass.y);
+        let a = (m1 * self.com_distance.x + m2 * self.link_length.x) * g;
+        let b = m2 * self.com_distance.y * g;
+        Vector3::new(a, b, b)
+    }
+
+    /// Eq.(4): the true motor-side parameters p_θ = (B₁, B₂, d_θ1, d_θ2).
+    pub fn motor_parameters(&self) -> nalgebra::Vector4<f64> {
+        nalgebra::Vector4::new(
+            self.motor_inertia.x,
+            self.motor_inertia.y,
+            self.motor_damping.x,
+            self.motor_damping.y,
+        )
+    }
+
+    /// Planar Jacobian J(q) of the tip of link 2 (position (l₁c₁ + l₂c₁₂, l₁s₁ + l₂s₁₂)).
+    pub fn jacobian(&self, q: &Vector2<f64>) -> Matrix2<f64> {
+        let (l1, l2) = (self.link_length.x, self.link_length.y);
+        let (s1, c1) = q.x.sin_cos();
+        let (s12, c12) = (q.x + q.y).sin_cos();
+        Matrix2::new(-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12)
+    }
+
+    /// Forward kinematics: tip position in the base frame \[m\].
+    pub fn tip_position(&self, q: &Vector2<f64>) -> Vector2<f64> {
+        let (l1, l2) = (self.link_length.x, self.link_length.y);
+        Vector2::new(
+            l1 * q.x.cos() + l2 * (q.x + q.y).cos(),
+            l1 * q.x.sin() + l2 * (q.x + q.y).sin(),
+        )
+    }
+
+    /// τ_e = Jᵀ(q) f_e: joint torque of a force f_e at the tip (Section 1).
+    pub fn external_torque(&self, q: &Vector2<f64>, f_e: &Vector2<f64>) -> Vector2<f64> {
+        self.jacobian(q).transpose() * f_e
+    }
+
+    /// Motor positions that hold the links still at `q` against gravity: θ = q + K⁻¹g(q).
+    pub fn equilibrium_motor_position(&self, q: &Vector2<f64>) -> Vector2<f64> {
+        q + self.gravity_torque(q).component_div(&self.stiffness)
+    }
+
+    /// Spring torque K(θ − q) transmitted by the joints.
+    pub fn spring_torque(&self, q: &Vector2<f64>, theta: &Vector2<f64>) -> Vector2<f64> {
+        self.stiffness.component_mul(&(theta - q))
+    }
+}
+
+/// Eq.(3): gravity regressor Y_q(q) for Eq.(59)'s g(q) (the paper does not print it).
+///
+/// Y_q = [[cos q₁, cos(q₁+q₂), 0], [0, 0, cos(q₁+q₂)]]; three parameters, matching Γ_q's three entries
+/// in Eq.(61). The second and third parameters are both m₂r₂g: the paper's 3-parameter form
+/// lets the adaptation treat the two joints' share of link 2's weight independently.
+pub fn gravity_regressor(q: &Vector2<f64>) -> Matrix2x3<f64> {
+    let c1 = q.x.cos();
+    let c12 = (q.x + q.y).cos();
+    Matrix2x3::new(c1, c12, 0.0, 0.0, 0.0, c12)
+}
+
+/// State of the FJR: link side (q, q̇) and motor side (θ, θ̇) \[rad, rad/s\].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FjrState {
+    /// Link positions q.
+    pub q: Vector2<f64>,
+    /// Link velocities q̇.
+    pub dq: Vector2<f64>,
+    /// Motor positions θ (reflected through the gear, in link units).
+    pub theta: Vector2<f64>,
+    /// Motor velocities θ̇.
+    pub dtheta: Vector2<f64>,
+}
+
+impl FjrState {
+    /// True when every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.q.iter()
+            .chain(self.dq.iter())
+            .chain(self.theta.iter())
+            .chain(self.dtheta.iter())
+            .all(|v| v.is_finite())
+    }
+
+    /// `self + h·d`, the RK4 stage combination.
+    pub fn add_scaled(&self, d: &FjrState, h: f64) -> FjrState {
+        FjrState {
+            q: self.q + d.q * h,
+            dq: self.dq + d.dq * h,
+            theta: self.theta + d.theta * h,
+            dtheta: self.dtheta + d.dtheta * h,
+        }
+    }
+}
+
+impl crate::integrator::OdeState for FjrState {
+    fn add_scaled(&self, d: &Self, h: f64) -> Self {
+        FjrState::add_scaled(self, d, h)
+    }
+}
+
+impl FjrParams {
+    /// Eqs.(1)–(2): the state derivative for motor torque τ and external joint torque τ_ext
+    /// (τ_e of the tip force plus any joint-limit torque):
+    ///
+    /// M(q)q̈ = K(θ−q) + τ_ext − C(q,q̇)q̇ − D_q q̇ − g(q),   B θ̈ = τ − D_θ θ̇ − K(θ−q).
+    pub fn derivative(&self, x: &FjrState, tau: &Vector2<f64>, tau_ext: &Vector2<f64>) -> FjrState {
+        let spring = self.spring_torque(&x.q, &x.theta);
+        let rhs = spring + tau_ext
+            - self.coriolis(&x.q, &x.dq)
+            - self.link_damping.component_mul(&x.dq)
+            - self.gravity_torque(&x.q);
+        // M(q) is SPD with a closed-form 2×2 inverse; avoid a general solver on the hot path.
+        let m = self.inertia(&x.q);
+        let det = m.m11 * m.m22 - m.m12 * m.m21;
+        let ddq = Vector2::new(
+            (m.m22 * rhs.x - m.m12 * rhs.y) / det,
+            (m.m11 * rhs.y - m.m21 * rhs.x) / det,
+        );
+        let ddtheta = (tau - self.motor_damping.component_mul(&x.dtheta) - spring)
+            .component_div(&self.motor_inertia);
+        FjrState { q: x.dq, dq: ddq, theta: x.dtheta, dtheta: ddtheta }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inertia_matches_hand_calculation_at_q2_zero() {
+        let p = FjrParams::paper();
+        let m = p.inertia(&Vector2::new(0.3, 0.0));
+        // m1 r1² + m2 (l1² + r2² + 2 l1 r2) + I1 + I2 = 0.08 + 2(0.25+0.04+0.2) + 1.0 = 2.06
+        assert!((m.m11 - 2.06).abs() < 1e-12);
+        // m2 (r2² + l1 r2) + I2 = 2(0.04 + 0.1) + 0.5 = 0.78
+        assert!((m.m12 - 0.78).abs() < 1e-12 && (m.m21 - 0.78).abs() < 1e-12);
+        // m2 r2² + I2 = 0.08 + 0.5 = 0.58
+        assert!((m.m22 - 0.58).abs() < 1e-12);
+    }
+
+    #[test]
+    fn gravity_matches_eq59_and_regressor() {
+        let p = FjrParams::paper();
+        let q = Vector2::new(0.4, -1.1);
+        let g = p.gravity_torque(&q);
+        let (c1, c12) = (q.x.cos(), (q.x + q.y).cos());
+        let g1 = 2.0 * 9.81 * 0.2 * c1 + 2.0 * 9.81 * (0.5 * c1 + 0.2 * c12);
+        let g2 = 2.0 * 9.81 * 0.2 * c12;
+        assert!((g.x - g1).abs() < 1e-12 && (g.y - g2).abs() < 1e-12);
+        // horizontal arm: g1 = (m1 r1 + m2 l1 + m2 r2) g = (0.4 + 1 + 0.4) 9.81
+        let g0 = p.gravity_torque(&Vector2::zeros());
+        assert!((g0.x - 1.8 * 9.81).abs() < 1e-12);
+    }
+
+    #[test]
+    fn coriolis_matches_paper_matrix_times_velocity() {
+        let p = FjrParams::paper();
+        let (q, dq): (Vector2<f64>, Vector2<f64>) = (Vector2::new(0.2, 0.9), Vector2::new(-1.3, 2.1));
+        let h: f64 = 2.0 * 0.5 * 0.2 * q.y.sin();
+        let c = Matrix2::new(-2.0 * h * dq.y, -h * dq.y, h * dq.x, 0.0);
+        assert!((p.coriolis(&q, &dq) - c * dq).norm() < 1e-12);
+    }
+
+    #[test]
+    fn jacobian_matches_finite_difference_of_kinematics() {
+        let p = FjrParams::paper();
+        let q = Vector2::new(0.7, 0.5);
+        let j = p.jacobian(&q);
+        let h = 1e-6;
+        for k in 0..2 {
+            let mut dq = Vector2::zeros();
+            dq[k] = h;
+            let col = (p.tip_position(&(q + dq)) - p.tip_position(&(q - dq))) / (2.0 * h);
+            assert!((col - j.column(k)).norm() < 1e-8);
+        }
+    }
+
+    #[test]
+    fn equilibrium_is_at_rest() {
+        let p = FjrParams::paper();
+        let q = Vector2::new(0.0, 0.0);
+        let x = FjrState { q, dq: Vector2::zeros(), theta: p.equilibrium_motor_position(&q), dtheta: Vector2::zeros() };
+        let tau = p.spring_torque(&x.q, &x.theta); // motor torque balancing the spring
+        let d = p.derivative(&x, &tau, &Vector2::zeros());
+        assert!(d.dq.norm() < 1e-12 && d.dtheta.norm() < 1e-12);
+    }
+
+    #[test]
+    fn skew_symmetry_energy_balance() {
+        // Property 2 implies d/dt(½q̇ᵀMq̇) = q̇ᵀ(τ_link − g − D_q q̇) for the Coriolis term as printed:
+        // q̇ᵀ(½Ṁ − (Cq̇ contribution)) = 0 ⇒ q̇ᵀ C q̇ = ½ q̇ᵀ Ṁ q̇.
+        let p = FjrParams::paper();
+        let (q, dq) = (Vector2::new(0.3, 1.2), Vector2::new(0.8, -1.7));
+        let h = 1e-6;
+        let mdot = (p.inertia(&(q + dq * h)) - p.inertia(&(q - dq * h))) / (2.0 * h);
+        let lhs = dq.dot(&p.coriolis(&q, &dq));
+        let rhs = 0.5 * dq.dot(&(mdot * dq));
+        assert!((lhs - rhs).abs() < 1e-7, "{lhs} vs {rhs}");
+    }
+}
