@@ -1,1 +1,204 @@
-fn main() {}
+//! `fjr`: offline simulator, gain checker and parameter reference.
+
+mod plot;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use fjr_core::config::ScenarioParams;
+use fjr_core::params::ParamSources;
+use fjr_core::sim::{self, Sample, Scenario};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "fjr", version, about = "Flexible joint robot: unified vibration suppression and compliance control")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(clap::Args, Clone)]
+struct ParamArgs {
+    /// ROS 2 params file (repeatable; later files override earlier ones).
+    #[arg(long = "params-file", value_name = "FILE", default_value = "config/paper.yaml")]
+    params_file: Vec<PathBuf>,
+    /// Parameter override `NODE:NAME:=VALUE` (NODE = plant | controller | all); beats every file.
+    #[arg(short = 'p', long = "param", value_name = "NODE:NAME:=VALUE")]
+    param: Vec<String>,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run the closed loop offline (no DDS) and write a CSV, metrics and optionally a plot.
+    Sim {
+        #[command(flatten)]
+        params: ParamArgs,
+        /// Simulated duration [s].
+        #[arg(long, default_value_t = 12.0)]
+        duration: f64,
+        /// CSV output, one row per control period.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// PNG plot of the run (link positions, ω, τ, observer error).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Metrics as JSON.
+        #[arg(long = "metrics-json")]
+        metrics_json: Option<PathBuf>,
+    },
+    /// Evaluate the paper's stability conditions Eqs.(46), (47), (57) for a configuration.
+    CheckGains {
+        #[command(flatten)]
+        params: ParamArgs,
+    },
+    /// Print the parameter reference of both nodes as Markdown.
+    Params,
+}
+
+/// Exit codes: 0 success, 2 bad arguments or parameters, 3 the run diverged, 1 anything else.
+const EXIT_BAD_CONFIG: u8 = 2;
+const EXIT_DIVERGED: u8 = 3;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn resolve(args: &ParamArgs) -> std::result::Result<ScenarioParams, String> {
+    let src = ParamSources::from_files(&args.params_file).map_err(|e| e.to_string())?;
+    let mut plant_src = src.clone();
+    let mut ctrl_src = src;
+    for p in &args.param {
+        let (node, rest) = p.split_once(':').ok_or_else(|| format!("-p {p}: expected NODE:NAME:=VALUE"))?;
+        let (name, value) = rest.split_once(":=").ok_or_else(|| format!("-p {p}: expected NODE:NAME:=VALUE"))?;
+        let ov = (name.to_string(), value.to_string());
+        match node {
+            "plant" => plant_src.overrides.push(ov),
+            "controller" => ctrl_src.overrides.push(ov),
+            "all" => {
+                plant_src.overrides.push(ov.clone());
+                ctrl_src.overrides.push(ov);
+            }
+            other => return Err(format!("-p {p}: unknown node '{other}' (plant, controller or all)")),
+        }
+    }
+    ScenarioParams::resolve_each(&plant_src, &ctrl_src, "/").map_err(|e| e.to_string())
+}
+
+fn run(cli: Cli) -> Result<ExitCode> {
+    match cli.cmd {
+        Cmd::Sim { params, duration, csv, plot, metrics_json } => {
+            let p = match resolve(&params) {
+                Ok(p) => p,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return Ok(ExitCode::from(EXIT_BAD_CONFIG));
+                }
+            };
+            if !(duration.is_finite() && duration > 0.0) {
+                eprintln!("error: --duration {duration}: must be finite and > 0");
+                return Ok(ExitCode::from(EXIT_BAD_CONFIG));
+            }
+            let sc = Scenario::from_params(&p, duration).map_err(|e| anyhow::anyhow!("{e}"))?;
+            let (samples, div) = sim::run_collect(&sc);
+            let m = fjr_core::metrics::compute(
+                &samples,
+                div.as_ref(),
+                sc.plant.initial.q,
+                sc.controller.q_d,
+                sc.controller.radius,
+                sc.events.events.iter().map(|e| e.start).reduce(f64::min),
+                |t| sc.events.active(t),
+            );
+            if let Some(path) = &csv {
+                write_csv(path, &samples, &sc).with_context(|| format!("writing {}", path.display()))?;
+            }
+            if let Some(path) = &metrics_json {
+                std::fs::write(path, serde_json::to_string_pretty(&m)?).with_context(|| format!("writing {}", path.display()))?;
+            }
+            if let Some(path) = &plot {
+                let files: Vec<String> = params.params_file.iter().map(|f| f.display().to_string()).collect();
+                let title = format!("fjr sim {} ({}, {} s)", files.join(" + "), sc.controller.law.as_str(), duration);
+                plot::plot_run(path, &title, &samples, [sc.controller.q_d.x, sc.controller.q_d.y], sc.controller.radius)?;
+            }
+            println!("fjr sim: {} periods of {} s, law {}", samples.len(), sc.controller.dt, sc.controller.law.as_str());
+            for (t, mode) in sim::transitions(&samples) {
+                println!("  t = {t:8.4} s  mode -> {}", mode.as_str());
+            }
+            print!("{}", m.table());
+            if let Some(d) = div {
+                eprintln!("error: the run diverged at t = {:.4} s: {} (stopped)", d.t, d.reason);
+                return Ok(ExitCode::from(EXIT_DIVERGED));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::CheckGains { params } => {
+            let p = match resolve(&params) {
+                Ok(p) => p,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return Ok(ExitCode::from(EXIT_BAD_CONFIG));
+                }
+            };
+            let sc = Scenario::from_params(&p, 1.0).map_err(|e| anyhow::anyhow!("{e}"))?;
+            let conds = fjr_core::gains::check(&sc.controller, &sc.plant.model, &sc.plant.initial.q);
+            print!("{}", fjr_core::gains::report(&conds));
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Params => {
+            print!("{}", param_reference());
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn write_csv(path: &PathBuf, samples: &[Sample], sc: &Scenario) -> std::io::Result<()> {
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(
+        w,
+        "t,q1,q2,dq1,dq2,theta1,theta2,dtheta1,dtheta2,tau1,tau2,fx,fy,omega,e_o1,e_o2,\
+         qd1,qd2,beta,omega_raw,theta_d1,theta_d2,theta_hat_d1,theta_hat_d2,s1,s2,mode"
+    )?;
+    let qd = sc.controller.q_d;
+    for s in samples {
+        let (x, o, tr) = (&s.state, &s.out, &s.out.terms);
+        writeln!(
+            w,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            s.t, x.q.x, x.q.y, x.dq.x, x.dq.y, x.theta.x, x.theta.y, x.dtheta.x, x.dtheta.y, o.tau.x, o.tau.y,
+            s.f_e.x, s.f_e.y, tr.omega, tr.e_o.x, tr.e_o.y, qd.x, qd.y, tr.beta, tr.omega_raw, tr.theta_d.x,
+            tr.theta_d.y, tr.theta_hat_d.x, tr.theta_hat_d.y, tr.s.x, tr.s.y, o.mode.as_str()
+        )?;
+    }
+    w.flush()
+}
+
+fn param_reference() -> String {
+    use fjr_core::config::{CONTROLLER_NODE, CONTROLLER_PARAMS, PLANT_NODE, PLANT_PARAMS};
+    let mut s = String::new();
+    for (node, specs) in [(PLANT_NODE, PLANT_PARAMS), (CONTROLLER_NODE, CONTROLLER_PARAMS)] {
+        s.push_str(&format!("#### `{node}`\n\n| name | type | default | rule | unit | runtime | description |\n|---|---|---|---|---|---|---|\n"));
+        let defaults = fjr_core::params::ParamSet::defaults(specs);
+        for sp in specs {
+            s.push_str(&format!(
+                "| `{}` | {} | `{}` | {} | {} | {} | {} |\n",
+                sp.name,
+                sp.ty.name(),
+                defaults.get(sp.name),
+                sp.rule.describe(),
+                sp.unit,
+                if sp.runtime { "yes" } else { "no" },
+                sp.doc.replace('|', "\\|")
+            ));
+        }
+        s.push('\n');
+    }
+    s
+}

@@ -268,13 +268,21 @@ pub struct ScenarioParams {
 }
 
 impl ScenarioParams {
-    /// Resolves both nodes' parameters and checks they build valid configurations.
+    /// Resolves both nodes' parameters from the same sources.
     pub fn resolve(src: &ParamSources, ns: &str) -> Result<Self, ParamError> {
+        Self::resolve_each(src, src, ns)
+    }
+
+    /// Resolves each node from its own sources (per-node `-p` overrides) and checks that they build
+    /// valid configurations and agree on the shared values. Errors name the node.
+    pub fn resolve_each(plant_src: &ParamSources, ctrl_src: &ParamSources, ns: &str) -> Result<Self, ParamError> {
         let fqn = |n: &str| if ns == "/" { format!("/{n}") } else { format!("{ns}/{n}") };
-        let plant = src.resolve(PLANT_PARAMS, &fqn(PLANT_NODE), &[CONTROLLER_PARAMS])?;
-        let controller = src.resolve(CONTROLLER_PARAMS, &fqn(CONTROLLER_NODE), &[PLANT_PARAMS])?;
-        plant_config(&plant)?;
-        controller_config(&controller)?;
+        let named = |node: &str, e: ParamError| ParamError::File { file: fqn(node), message: e.to_string() };
+        let plant = plant_src.resolve(PLANT_PARAMS, &fqn(PLANT_NODE), &[CONTROLLER_PARAMS]).map_err(|e| named(PLANT_NODE, e))?;
+        let controller =
+            ctrl_src.resolve(CONTROLLER_PARAMS, &fqn(CONTROLLER_NODE), &[PLANT_PARAMS]).map_err(|e| named(CONTROLLER_NODE, e))?;
+        plant_config(&plant).map_err(|e| named(PLANT_NODE, e))?;
+        controller_config(&controller).map_err(|e| named(CONTROLLER_NODE, e))?;
         for name in ["control_rate", "clock_mode"] {
             if plant.get(name) != controller.get(name) {
                 return Err(ParamError::invalid(

@@ -143,7 +143,8 @@ pub enum ParamType {
 }
 
 impl ParamType {
-    fn name(&self) -> String {
+    /// Human-readable type name.
+    pub fn name(&self) -> String {
         match self {
             ParamType::Bool => "bool".into(),
             ParamType::Integer => "integer".into(),
@@ -175,7 +176,8 @@ pub enum Rule {
 }
 
 impl Rule {
-    fn describe(&self) -> String {
+    /// The rule in words, as error messages give it.
+    pub fn describe(&self) -> String {
         match self {
             Rule::Finite => "must be finite".into(),
             Rule::Positive => "must be finite and > 0".into(),
