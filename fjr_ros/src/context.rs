@@ -1,0 +1,165 @@
+//! Creating a `ros2_client::Context` the ROS way, and the QoS profiles fjr uses.
+//!
+//! ros2-client's `Context::new()` always joins DDS domain 0 and ignores `ROS_DOMAIN_ID`;
+//! [`create_context`] reads the variable like rcl does.
+//!
+//! Its default QoS is not ROS's either (subscriptions best-effort depth 1; publishers reliable
+//! depth 1 that may block `publish()` for 100 ms when the send window is full), so every fjr
+//! topic uses one of the profiles below explicitly.
+
+use ros2_client::{
+    qos::{Durability, History, WhenFull},
+    Context, ContextOptions, QosProfile,
+};
+
+/// The environment variable that selects the DDS domain.
+pub const ROS_DOMAIN_ID: &str = "ROS_DOMAIN_ID";
+
+/// The largest domain id ROS 2 accepts on Linux (higher ids overflow the RTPS port formula).
+pub const MAX_DOMAIN_ID: u16 = 232;
+
+/// Context creation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ContextError {
+    /// `ROS_DOMAIN_ID` is not an integer in `0..=232`.
+    #[error("{ROS_DOMAIN_ID}='{value}' is invalid: expected an integer in 0..={MAX_DOMAIN_ID} (or unset/empty for 0)")]
+    BadDomainId {
+        /// The variable's value.
+        value: String,
+    },
+    /// RustDDS could not create the participant.
+    #[error("creating the DDS participant for domain {domain_id}: {source}")]
+    Dds {
+        /// Domain id used.
+        domain_id: u16,
+        /// Cause.
+        source: ros2_client::CreateError,
+    },
+}
+
+/// Parses a `ROS_DOMAIN_ID` value: `None` or empty (after trimming) means 0, as in rcl.
+pub fn parse_domain_id(value: Option<&str>) -> Result<u16, ContextError> {
+    let Some(raw) = value else { return Ok(0) };
+    let v = raw.trim();
+    if v.is_empty() {
+        return Ok(0);
+    }
+    match v.parse::<u16>() {
+        Ok(d) if d <= MAX_DOMAIN_ID => Ok(d),
+        _ => Err(ContextError::BadDomainId { value: raw.to_owned() }),
+    }
+}
+
+/// The domain id from the environment (`ROS_DOMAIN_ID`).
+pub fn domain_id_from_env() -> Result<u16, ContextError> {
+    match std::env::var(ROS_DOMAIN_ID) {
+        Ok(v) => parse_domain_id(Some(&v)),
+        Err(std::env::VarError::NotPresent) => Ok(0),
+        Err(std::env::VarError::NotUnicode(v)) => {
+            Err(ContextError::BadDomainId { value: v.to_string_lossy().into_owned() })
+        }
+    }
+}
+
+/// A Context in the domain given by `ROS_DOMAIN_ID`.
+pub fn create_context() -> Result<Context, ContextError> {
+    create_context_in_domain(domain_id_from_env()?)
+}
+
+/// A Context in an explicit domain (tests use distinct ids).
+pub fn create_context_in_domain(domain_id: u16) -> Result<Context, ContextError> {
+    if domain_id > MAX_DOMAIN_ID {
+        return Err(ContextError::BadDomainId { value: domain_id.to_string() });
+    }
+    Context::with_options(ContextOptions::new().domain_id(domain_id))
+        .map_err(|source| ContextError::Dds { domain_id, source })
+}
+
+/// State/command streams (`joint_states`, wrenches, controller terms, diagnostics).
+///
+/// Reliable, keep-last 10, volatile: the same as rclpy's default `QoSProfile(depth=10)` /
+/// `qos_profile_default`, so a default rclpy subscriber or `ros2 topic echo` matches, and our
+/// subscription receives default rclpy publishers (a best-effort publisher would not reach it;
+/// use `.reliability_best_effort()` on the subscription side for such sources).
+///
+/// `WhenFull::Fail` (RustDDS `max_blocking_time = 0`): when the reliable send window is full
+/// because a reader is slow, `publish` returns `WriteError::WouldBlock` at once instead of
+/// waiting up to 100 ms (the crate's default), so a 1 kHz loop never stalls; the caller counts
+/// or logs the dropped sample. Keep-last history means the newest data always wins.
+pub fn state_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::Fail)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+}
+
+/// Latched topics (mode, configuration echo): reliable, transient-local, keep-last 1.
+///
+/// A late subscriber gets the last value, if it asks for transient-local too (rclpy:
+/// `QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)`). A volatile (default)
+/// rclpy subscriber still matches, but receives only samples published after it joined.
+/// `publish` never blocks (see [`state_qos`]).
+pub fn latched_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::Fail)
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 })
+}
+
+/// `/clock` for our publisher: reliable (non-blocking), keep-last 1, volatile.
+///
+/// rclpy's TimeSource subscribes to `/clock` best-effort depth 1 and rclcpp's `ClockQoS` is
+/// best-effort keep-last 1 too; a reliable writer reaches those *and* reliable readers such as
+/// a default `ros2 topic echo /clock`, whereas a best-effort writer would reach only the
+/// best-effort ones. Depth 1 because only the newest time matters.
+pub fn clock_publisher_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::Fail)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 1 })
+}
+
+/// `/clock` for our subscription: best-effort, keep-last 1, volatile — exactly rclcpp's
+/// `ClockQoS` and rclpy's TimeSource profile, which matches both best-effort publishers (rclcpp
+/// nodes, `ros2 bag play --clock`) and reliable ones (Gazebo, [`clock_publisher_qos`]).
+pub fn clock_qos() -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability_best_effort()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 1 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ros2_client::qos::Reliability;
+
+    #[test]
+    fn domain_id_parsing() {
+        assert_eq!(parse_domain_id(None).unwrap(), 0);
+        assert_eq!(parse_domain_id(Some("")).unwrap(), 0);
+        assert_eq!(parse_domain_id(Some("  ")).unwrap(), 0);
+        assert_eq!(parse_domain_id(Some("42")).unwrap(), 42);
+        assert_eq!(parse_domain_id(Some(" 7 ")).unwrap(), 7);
+        assert_eq!(parse_domain_id(Some("232")).unwrap(), 232);
+        for bad in ["abc", "233", "-1", "1.5", "99999999"] {
+            let e = parse_domain_id(Some(bad)).unwrap_err();
+            let msg = e.to_string();
+            assert!(msg.contains("ROS_DOMAIN_ID") && msg.contains(&format!("'{bad}'")), "{msg}");
+        }
+    }
+
+    #[test]
+    fn profiles() {
+        let s = state_qos();
+        assert_eq!(s.reliability, Reliability::Reliable { when_full: WhenFull::Fail });
+        assert_eq!(s.history, History::KeepLast { depth: 10 });
+        assert_eq!(s.durability, Durability::Volatile);
+        let l = latched_qos();
+        assert_eq!(l.durability, Durability::TransientLocal);
+        assert_eq!(l.history, History::KeepLast { depth: 1 });
+        assert!(matches!(l.reliability, Reliability::Reliable { .. }));
+        assert_eq!(clock_qos().reliability, Reliability::BestEffort);
+        assert!(matches!(clock_publisher_qos().reliability, Reliability::Reliable { .. }));
+    }
+}

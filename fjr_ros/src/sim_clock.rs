@@ -1,0 +1,84 @@
+//! `/clock` as ROS 2 tools use it: `rosgraph_msgs/msg/Clock`.
+//!
+//! ros2-client's own sim time listens for `builtin_interfaces/Time` on `/clock`, a type no ROS
+//! tool publishes, so it follows neither Gazebo nor `ros2 bag play --clock`, and each spinner
+//! adds that wrongly-typed `/clock` reader to the graph. These two helpers publish and follow
+//! the real type; a node that follows simulated time takes its time from [`ClockFollower`]
+//! instead of `Node::time_now()`.
+
+use fjr_msgs::{Clock, Time};
+use ros2_client::{Node, Publisher, Subscription, WriteError};
+
+use crate::{
+    context::{clock_publisher_qos, clock_qos},
+    names::NodeIdentity,
+    topics::{self, TopicError},
+};
+
+/// The topic name (absolute; still subject to remapping through [`NodeIdentity`]).
+pub const CLOCK_TOPIC: &str = "/clock";
+
+/// Publishes simulated time on `/clock`.
+pub struct ClockPublisher {
+    publisher: Publisher<Clock>,
+}
+
+impl ClockPublisher {
+    /// A `/clock` publisher (after `id`'s remapping) with [`clock_publisher_qos`].
+    pub fn new(node: &mut Node, id: &NodeIdentity) -> Result<Self, TopicError> {
+        Ok(ClockPublisher { publisher: topics::publisher(node, id, CLOCK_TOPIC, &clock_publisher_qos())? })
+    }
+
+    /// Publishes `t`. Never blocks; a full send window returns `WouldBlock`.
+    pub fn publish(&self, t: Time) -> Result<(), WriteError<Clock>> {
+        self.publisher.publish(Clock { clock: t })
+    }
+
+    /// The underlying publisher.
+    pub fn publisher(&self) -> &Publisher<Clock> {
+        &self.publisher
+    }
+}
+
+/// Follows `/clock`: keeps the newest time received.
+pub struct ClockFollower {
+    subscription: Subscription<Clock>,
+    latest: Option<Time>,
+}
+
+impl ClockFollower {
+    /// A `/clock` subscription (after `id`'s remapping) with [`clock_qos`] (best-effort depth 1,
+    /// like rclcpp/rclpy, so it hears both best-effort and reliable clock sources).
+    pub fn new(node: &mut Node, id: &NodeIdentity) -> Result<Self, TopicError> {
+        Ok(ClockFollower { subscription: topics::subscription(node, id, CLOCK_TOPIC, &clock_qos())?, latest: None })
+    }
+
+    /// Takes every pending sample without blocking and returns the newest time seen so far
+    /// (`None` until the first sample). Read errors are skipped: a corrupt sample must not
+    /// stop time.
+    pub fn poll(&mut self) -> Option<Time> {
+        loop {
+            match self.subscription.take() {
+                Ok(Some((c, _))) => self.latest = Some(c.clock),
+                Ok(None) => break,
+                Err(e) => {
+                    log::warn!("/clock read error: {e:?}");
+                    break;
+                }
+            }
+        }
+        self.latest
+    }
+
+    /// Waits for the next `/clock` sample and returns its time.
+    pub async fn next(&mut self) -> Result<Time, ros2_client::ReadError> {
+        let (c, _) = self.subscription.async_take().await?;
+        self.latest = Some(c.clock);
+        Ok(c.clock)
+    }
+
+    /// The newest time seen, without taking new samples.
+    pub fn latest(&self) -> Option<Time> {
+        self.latest
+    }
+}

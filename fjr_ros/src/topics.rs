@@ -1,0 +1,104 @@
+//! Typed publisher/subscription creation from a ROS name, for any [`RosMessage`].
+//!
+//! ros2-client needs three steps (`Name`, `create_topic` with a `MessageTypeName`, then
+//! `create_publisher`/`create_subscription`); these helpers take the message type's name from
+//! [`RosMessage`] and the topic name through [`NodeIdentity`] (expansion + remapping), so a node
+//! never hard-codes a DDS type string or skips remapping.
+
+use fjr_msgs::RosMessage;
+use ros2_client::{MessageTypeName, Node, Publisher, QosProfile, Subscription};
+use serde::{de::DeserializeOwned, Serialize};
+
+use crate::names::{NodeIdentity, ResolveError};
+
+/// Creating a topic endpoint failed.
+#[derive(Debug, thiserror::Error)]
+pub enum TopicError {
+    /// The name did not resolve.
+    #[error(transparent)]
+    Name(#[from] ResolveError),
+    /// DDS refused.
+    #[error("creating {what} on '{topic}' ({ty}): {source}")]
+    Dds {
+        /// "publisher" or "subscription".
+        what: &'static str,
+        /// Final topic name.
+        topic: String,
+        /// ROS type name.
+        ty: String,
+        /// Cause.
+        source: ros2_client::CreateError,
+    },
+}
+
+/// The ros2-client type name of `T`.
+pub fn message_type_name<T: RosMessage>() -> MessageTypeName {
+    MessageTypeName::new(T::PACKAGE, T::NAME)
+}
+
+fn topic_for<T: RosMessage>(
+    node: &Node,
+    abs: &str,
+    qos: &QosProfile,
+    what: &'static str,
+) -> Result<ros2_client::dds::rustdds::Topic, TopicError> {
+    let name = crate::names::to_ros2_name(abs)?;
+    node.create_topic(&name, message_type_name::<T>(), qos).map_err(|source| TopicError::Dds {
+        what,
+        topic: abs.to_owned(),
+        ty: T::ros_type_name(),
+        source,
+    })
+}
+
+/// A publisher of `T` on the absolute topic `abs` (already resolved) with `qos`.
+pub fn publisher_abs<T: RosMessage + Serialize>(
+    node: &mut Node,
+    abs: &str,
+    qos: &QosProfile,
+) -> Result<Publisher<T>, TopicError> {
+    let topic = topic_for::<T>(node, abs, qos, "publisher")?;
+    node.create_publisher(&topic, Some(qos.clone())).map_err(|source| TopicError::Dds {
+        what: "publisher",
+        topic: abs.to_owned(),
+        ty: T::ros_type_name(),
+        source,
+    })
+}
+
+/// A subscription to `T` on the absolute topic `abs` (already resolved) with `qos`.
+pub fn subscription_abs<T: RosMessage + DeserializeOwned + 'static>(
+    node: &mut Node,
+    abs: &str,
+    qos: &QosProfile,
+) -> Result<Subscription<T>, TopicError> {
+    let topic = topic_for::<T>(node, abs, qos, "subscription")?;
+    node.create_subscription(&topic, Some(qos.clone())).map_err(|source| TopicError::Dds {
+        what: "subscription",
+        topic: abs.to_owned(),
+        ty: T::ros_type_name(),
+        source,
+    })
+}
+
+/// A publisher of `T` on `topic` as resolved for `id` (relative, private `~/x` or absolute).
+pub fn publisher<T: RosMessage + Serialize>(
+    node: &mut Node,
+    id: &NodeIdentity,
+    topic: &str,
+    qos: &QosProfile,
+) -> Result<Publisher<T>, TopicError> {
+    let abs = id.resolve(topic).map_err(ResolveError::from)?;
+    publisher_abs(node, &abs, qos)
+}
+
+/// A subscription to `T` on `topic` as resolved for `id`.
+pub fn subscription<T: RosMessage + DeserializeOwned + 'static>(
+    node: &mut Node,
+    id: &NodeIdentity,
+    topic: &str,
+    qos: &QosProfile,
+) -> Result<Subscription<T>, TopicError> {
+    let abs = id.resolve(topic).map_err(ResolveError::from)?;
+    subscription_abs(node, &abs, qos)
+}
