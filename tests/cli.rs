@@ -1,0 +1,102 @@
+//! The `fjr` binary: bad configurations give clear errors and exit codes, never a panic.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn fjr(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fjr")).args(args).current_dir(root()).output().expect("run fjr")
+}
+
+fn tmp_yaml(name: &str, text: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("fjr-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+fn assert_config_error(out: &Output, expect: &[&str]) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for e in expect {
+        assert!(err.contains(e), "expected {e:?} in {err:?}");
+    }
+}
+
+#[test]
+fn each_invalid_config_class_names_parameter_value_and_rule() {
+    let cases: &[(&str, &str, &[&str])] = &[
+        ("unknown", "/**/fjr_controller_node:\n  ros__parameters:\n    gains:\n      k_q: [1.0, 1.0]\n", &["fjr_controller_node", "unknown parameter 'gains.k_q'"]),
+        ("type", "/**/fjr_controller_node:\n  ros__parameters:\n    law: 3\n", &["'law' = 3", "expected string, got integer"]),
+        ("length", "/**/fjr_plant_node:\n  ros__parameters:\n    model:\n      stiffness: [100.0]\n", &["fjr_plant_node", "'model.stiffness' = [1", "expected 2 values, got 1"]),
+        ("nonfinite", "/**/fjr_controller_node:\n  ros__parameters:\n    gains:\n      k_d: [2.0, .inf]\n", &["'gains.k_d[1]' = inf", "must be finite and > 0"]),
+        ("range", "/**/fjr_controller_node:\n  ros__parameters:\n    mode:\n      compliance_below: 1.5\n", &["'mode.compliance_below' = 1.5", "must be within [0, 1]"]),
+        ("choice", "/**/fjr_controller_node:\n  ros__parameters:\n    law: pid\n", &["'law' = \"pid\"", "must be one of unified, unified_no_s, motor_pd"]),
+        ("cross", "/**/fjr_plant_node:\n  ros__parameters:\n    force_events:\n      start: [1.0, 2.0]\n", &["force_events.end", "as many entries as force_events.start (2)"]),
+        ("section", "/**/fjr_plant_node:\n  parameters:\n    x: 1\n", &["only `ros__parameters` is allowed"]),
+        ("yaml", "/**/fjr_plant_node: [\n", &["not valid YAML"]),
+        ("shared", "/**:\n  ros__parameters:\n    control_rat: 1000.0\n", &["unknown parameter 'control_rat'"]),
+    ];
+    for (name, text, expect) in cases {
+        let f = tmp_yaml(&format!("{name}.yaml"), text);
+        let out = fjr(&["sim", "--params-file", "config/paper.yaml", "--params-file", &f, "--duration", "0.01"]);
+        assert_config_error(&out, expect);
+    }
+}
+
+#[test]
+fn missing_file_and_bad_overrides_are_clear_errors() {
+    assert_config_error(&fjr(&["sim", "--params-file", "no/such.yaml"]), &["no/such.yaml", "cannot read"]);
+    assert_config_error(&fjr(&["sim", "-p", "controller:gains.k_p:=[1.0, -2.0]"]), &["'gains.k_p[1]' = -2.0", "must be finite and > 0"]);
+    assert_config_error(&fjr(&["sim", "-p", "robot:gains.k_p:=1"]), &["unknown node 'robot'"]);
+    assert_config_error(&fjr(&["sim", "--duration=-1"]), &["--duration"]);
+    assert_config_error(&fjr(&["check-gains", "-p", "plant:integration.substeps:=0"]), &["'integration.substeps' = 0", "must be an integer >= 1"]);
+}
+
+#[test]
+fn divergence_stops_the_run_with_exit_code_3() {
+    let csv = std::env::temp_dir().join(format!("fjr-div-{}.csv", std::process::id()));
+    let out = fjr(&["sim", "--params-file", "config/paper.yaml", "--params-file", "config/scenarios/paper_literal.yaml", "--csv", csv.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("diverged at t ="), "{err}");
+    // The CSV holds the run up to the divergence, not the full 12 s.
+    let rows = std::fs::read_to_string(&csv).unwrap().lines().count();
+    assert!(rows > 10 && rows < 12_000, "{rows}");
+}
+
+#[test]
+fn sim_writes_csv_metrics_and_plot() {
+    let dir = std::env::temp_dir().join(format!("fjr-sim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (csv, json, png) = (dir.join("run.csv"), dir.join("m.json"), dir.join("run.png"));
+    let out = fjr(&[
+        "sim", "--params-file", "config/paper.yaml", "--duration", "9", "--csv", csv.to_str().unwrap(),
+        "--metrics-json", json.to_str().unwrap(), "--plot", png.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header = text.lines().next().unwrap();
+    assert!(header.starts_with("t,q1,q2,dq1,dq2,theta1,theta2,dtheta1,dtheta2,tau1,tau2,fx,fy,omega,e_o1,e_o2"));
+    assert_eq!(text.lines().count(), 9001);
+    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(m["omega_first_below_half"].as_f64().unwrap() > 7.0);
+    assert!(m["diverged"].is_null());
+    let png = std::fs::read(&png).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("mode -> compliance") && stdout.contains("settling time"), "{stdout}");
+}
+
+#[test]
+fn check_gains_reports_the_papers_failures_honestly() {
+    let out = fjr(&["check-gains"]);
+    assert!(out.status.success());
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(s.contains("FAIL Eq.(47) at ω = 1") && s.contains("FAIL Eq.(57) line 1") && s.contains("PASS Eq.(57) line 2"), "{s}");
+}
