@@ -76,8 +76,8 @@ pub static PLANT_PARAMS: &[ParamSpec] = &{
         p("force_events.fy", ANY, D::Doubles(&[]), Rule::Finite, "N", FIXED, "Eq.(63) a₂ (base-frame y) of each event."),
         p("wrench_cmd_timeout", T::Double, D::Double(0.5), Rule::Positive, "s", RT, "An injected wrench (fjr/wrench_cmd) holds until this long after its last message, then is zero."),
         p("watchdog.timeout", T::Double, D::Double(0.1), Rule::Positive, "s", RT, "No torque command for this long (after the first): the plant applies watchdog.action."),
-        p("watchdog.action", T::String, D::Str("damping"), Rule::OneOf(&["damping", "zero_torque"]), "", RT,
-          "Safe action of a silent controller: motor damping τ = −watchdog.damping·θ̇ plus the spring torque at entry, or zero torque."),
+        p("watchdog.action", T::String, D::Str("brake"), Rule::OneOf(&["brake", "damping", "zero_torque"]), "", RT,
+          "Safe action while the controller is silent: `brake` locks the motors where they are (as before the first command), `damping` applies τ = −watchdog.damping·θ̇, `zero_torque` lets the arm go limp."),
         p("watchdog.damping", V2, D::Doubles(&[5.0, 5.0]), Rule::NonNegative, "N·m·s/rad", RT, "Motor damping of the watchdog's damping action."),
     ]
 };
