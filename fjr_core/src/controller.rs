@@ -372,6 +372,12 @@ impl Controller {
         self.st = Self::initial_state(&self.cfg);
     }
 
+    /// Restarts the observer and the filters from the next measurement (after a gap in the
+    /// measurements), keeping the adaptive estimates.
+    pub fn restart(&mut self) {
+        self.st.initialized = false;
+    }
+
     /// Replaces the configuration (runtime retuning) keeping estimates, observer and filters.
     pub fn reconfigure(&mut self, cfg: ControllerConfig) {
         self.cfg = cfg;

@@ -97,6 +97,12 @@ impl Plant {
         self.state = x;
     }
 
+    /// A motor brake: holds the rotors at `theta` at rest (θ̇ = 0), the links stay free.
+    pub fn hold_motors(&mut self, theta: Vector2<f64>) {
+        self.state.theta = theta;
+        self.state.dtheta = Vector2::zeros();
+    }
+
     /// Spring torque K(θ − q), what joint torque sensors report.
     pub fn spring_torque(&self) -> Vector2<f64> {
         self.cfg.model.spring_torque(&self.state.q, &self.state.theta)

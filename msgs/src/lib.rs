@@ -21,6 +21,7 @@
 #![warn(missing_docs)]
 
 pub mod builtin_interfaces;
+pub mod convert;
 pub mod diagnostic_msgs;
 pub mod geometry_msgs;
 pub mod rosgraph_msgs;

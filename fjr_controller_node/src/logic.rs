@@ -1,0 +1,245 @@
+//! The controller node's behaviour without transport or clock: assembling one measurement from the
+//! three state topics by stamp, answering each state exactly once (a repeated state gets the same
+//! answer again, so a resend never advances the controller twice), stale-state detection, mode
+//! changes, runtime retuning.
+
+use fjr_core::config::controller_config;
+use fjr_core::controller::{Controller, Measurement, Mode, Output};
+use fjr_core::nalgebra::Vector2;
+use fjr_core::params::{ParamError, ParamSet};
+use std::collections::BTreeMap;
+
+/// A stamp in nanoseconds (ROS time of the plant's state messages).
+pub type Stamp = i64;
+
+/// One of the three inputs of a measurement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Part {
+    /// joint_states: link position and velocity.
+    Link(Vector2<f64>, Vector2<f64>),
+    /// motor_states: motor position and velocity.
+    Motor(Vector2<f64>, Vector2<f64>),
+    /// fjr/wrench: tip force.
+    Wrench(Vector2<f64>),
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Partial {
+    link: Option<(Vector2<f64>, Vector2<f64>)>,
+    motor: Option<(Vector2<f64>, Vector2<f64>)>,
+    wrench: Option<Vector2<f64>>,
+}
+
+/// How many incomplete stamps are kept while waiting for their other parts.
+const PENDING: usize = 32;
+
+/// What to publish in answer to a state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Answer {
+    /// The stamp of the state answered (the command carries it).
+    pub stamp: Stamp,
+    /// The measurement.
+    pub measurement: Measurement,
+    /// The controller's output.
+    pub output: Output,
+    /// Some(mode) when the mode changed with this answer (or it is the first).
+    pub mode_changed: Option<Mode>,
+    /// True when this repeats an earlier answer (the plant resent its state).
+    pub repeated: bool,
+}
+
+/// Counters for diagnostics.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Counters {
+    /// States answered.
+    pub answered: u64,
+    /// Repeated states answered again with the cached command.
+    pub repeated: u64,
+    /// Rejected input messages (bad names, lengths, non-finite values).
+    pub rejected: u64,
+    /// States older than the last answered one, ignored.
+    pub out_of_order: u64,
+    /// Periods with a saturated torque.
+    pub saturated: u64,
+    /// Times the state stream went stale.
+    pub stale_events: u64,
+}
+
+/// The controller node's logic.
+#[derive(Debug, Clone)]
+pub struct ControllerLogic {
+    ctrl: Controller,
+    pending: BTreeMap<Stamp, Partial>,
+    last: Option<Answer>,
+    last_input_at: Option<f64>,
+    stale: bool,
+    state_timeout: f64,
+    mode: Option<Mode>,
+    counters: Counters,
+}
+
+impl ControllerLogic {
+    /// Builds the logic from the node's parameters.
+    pub fn new(p: &ParamSet) -> Result<Self, ParamError> {
+        Ok(Self {
+            ctrl: Controller::new(controller_config(p)?),
+            pending: BTreeMap::new(),
+            last: None,
+            last_input_at: None,
+            stale: false,
+            state_timeout: p.f64("state_timeout"),
+            mode: None,
+            counters: Counters::default(),
+        })
+    }
+
+    /// Applies retuned parameters (already validated) without resetting the controller's state.
+    pub fn retune(&mut self, p: &ParamSet) -> Result<(), ParamError> {
+        self.ctrl.reconfigure(controller_config(p)?);
+        self.state_timeout = p.f64("state_timeout");
+        Ok(())
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &Controller {
+        &self.ctrl
+    }
+
+    /// Counters.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// The current mode (None before the first answer).
+    pub fn mode(&self) -> Option<Mode> {
+        self.mode
+    }
+
+    /// True while the state stream is stale (no commands are sent).
+    pub fn is_stale(&self) -> bool {
+        self.stale
+    }
+
+    /// Counts a rejected message.
+    pub fn reject(&mut self) {
+        self.counters.rejected += 1;
+    }
+
+    /// Feeds one validated input received at `now` (monotonic seconds); returns the answer when this
+    /// completes a measurement.
+    pub fn input(&mut self, stamp: Stamp, part: Part, now: f64) -> Option<Answer> {
+        self.last_input_at = Some(now);
+        if let Some(last) = &self.last {
+            if stamp < last.stamp {
+                self.counters.out_of_order += 1;
+                return None;
+            }
+        }
+        let e = self.pending.entry(stamp).or_default();
+        match part {
+            Part::Link(q, dq) => e.link = Some((q, dq)),
+            Part::Motor(th, dth) => e.motor = Some((th, dth)),
+            Part::Wrench(f) => e.wrench = Some(f),
+        }
+        let Partial { link: Some((q, dq)), motor: Some((theta, dtheta)), wrench: Some(f_e) } = *e else {
+            while self.pending.len() > PENDING {
+                self.pending.pop_first();
+            }
+            return None;
+        };
+        self.pending.remove(&stamp);
+        let m = Measurement { q, dq, theta, dtheta, f_e };
+        if let Some(last) = self.last.filter(|l| l.stamp == stamp && l.measurement == m) {
+            // The plant published the same state again: repeat the same command.
+            self.counters.repeated += 1;
+            return (!self.stale).then_some(Answer { mode_changed: None, repeated: true, ..last });
+        }
+        if self.stale {
+            // The stream is back: restart the observer and filters from this state, keep the
+            // adaptive estimates.
+            self.stale = false;
+            self.ctrl.restart();
+        }
+        // States older than what is pending are dropped with the completed one.
+        self.pending.retain(|&s, _| s > stamp);
+        let output = self.ctrl.update(&m);
+        self.counters.answered += 1;
+        if output.terms.saturated.iter().any(|&s| s) {
+            self.counters.saturated += 1;
+        }
+        let mode_changed = (self.mode != Some(output.mode)).then_some(output.mode);
+        self.mode = Some(output.mode);
+        let a = Answer { stamp, measurement: m, output, mode_changed, repeated: false };
+        self.last = Some(a);
+        Some(a)
+    }
+
+    /// Checks for a stale state stream at `now`; returns true when it just became stale.
+    pub fn check_stale(&mut self, now: f64) -> bool {
+        match self.last_input_at {
+            Some(at) if !self.stale && self.last.is_some() && now - at > self.state_timeout => {
+                self.stale = true;
+                self.counters.stale_events += 1;
+                true
+            }
+            _ => false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fjr_core::config::CONTROLLER_PARAMS;
+
+    fn parts(l: &mut ControllerLogic, stamp: Stamp, f: Vector2<f64>, now: f64) -> Option<Answer> {
+        let z = Vector2::zeros();
+        assert!(l.input(stamp, Part::Wrench(f), now).is_none());
+        assert!(l.input(stamp, Part::Link(Vector2::new(0.1, 0.0), z), now).is_none());
+        l.input(stamp, Part::Motor(Vector2::new(0.25, 0.03), z), now)
+    }
+
+    #[test]
+    fn answers_once_per_stamp_and_repeats_identically() {
+        let mut l = ControllerLogic::new(&ParamSet::defaults(CONTROLLER_PARAMS)).unwrap();
+        let a = parts(&mut l, 0, Vector2::zeros(), 0.0).unwrap();
+        assert_eq!(a.mode_changed, Some(Mode::VibrationSuppression));
+        let b = parts(&mut l, 0, Vector2::zeros(), 0.01).unwrap();
+        assert!(b.repeated && b.output == a.output && b.mode_changed.is_none());
+        assert_eq!(l.counters().answered, 1);
+        let c = parts(&mut l, 1_000_000, Vector2::zeros(), 0.02).unwrap();
+        assert!(!c.repeated);
+        assert_eq!(l.counters().answered, 2);
+        // An older stamp is ignored.
+        assert!(l.input(0, Part::Wrench(Vector2::zeros()), 0.03).is_none());
+        assert_eq!(l.counters().out_of_order, 1);
+    }
+
+    #[test]
+    fn parts_in_any_order_and_interleaved_stamps() {
+        let mut l = ControllerLogic::new(&ParamSet::defaults(CONTROLLER_PARAMS)).unwrap();
+        let z = Vector2::zeros();
+        assert!(l.input(2, Part::Motor(z, z), 0.0).is_none());
+        assert!(l.input(1, Part::Link(z, z), 0.0).is_none());
+        assert!(l.input(2, Part::Wrench(z), 0.0).is_none());
+        let a = l.input(2, Part::Link(z, z), 0.0).unwrap();
+        assert_eq!(a.stamp, 2);
+        // Stamp 1 is now older than the answer: completing it does nothing.
+        assert!(l.input(1, Part::Motor(z, z), 0.0).is_none());
+    }
+
+    #[test]
+    fn mode_changes_with_force_and_stale_stream_stops_answers() {
+        let mut l = ControllerLogic::new(&ParamSet::defaults(CONTROLLER_PARAMS)).unwrap();
+        parts(&mut l, 0, Vector2::zeros(), 0.0).unwrap();
+        let a = parts(&mut l, 1, Vector2::new(3.0, 0.0), 0.001).unwrap();
+        assert_eq!(a.mode_changed, Some(Mode::Compliance));
+        assert!(!l.check_stale(0.05));
+        assert!(l.check_stale(0.2));
+        assert!(l.is_stale());
+        // The next new state restarts the controller and is answered.
+        let b = parts(&mut l, 2, Vector2::new(3.0, 0.0), 0.3).unwrap();
+        assert!(!b.repeated && !l.is_stale());
+        assert_eq!(l.counters().stale_events, 1);
+    }
+}

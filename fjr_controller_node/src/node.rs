@@ -1,0 +1,253 @@
+//! The DDS shell of the controller node: parameters, topics, the answer loop, diagnostics.
+
+use crate::logic::{Answer, ControllerLogic, Part, Stamp};
+use anyhow::{Context as _, Result};
+use fjr_core::config::{controller_config, CONTROLLER_NODE, CONTROLLER_PARAMS, PLANT_PARAMS};
+use fjr_core::params::{ParamError, ParamSet};
+use fjr_msgs::convert::{controller_state, joint_state_pv, torque_command, wrench_force};
+use fjr_msgs::{DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, JointState, KeyValue, StringMsg, Time, WrenchStamped};
+use fjr_ros::context::{latched_qos, state_qos};
+use fjr_ros::logging::log_rejected;
+use fjr_ros::names::NodeIdentity;
+use fjr_ros::node_params::{self, LiveParams};
+use fjr_ros::topics;
+use ros2_client::{Context, Node, Publisher, Subscription};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+use tokio::sync::watch;
+
+/// The base frame the plant reports wrenches in.
+pub const BASE_FRAME: &str = "base_link";
+
+fn check(p: &ParamSet) -> Result<(), ParamError> {
+    controller_config(p).map(|_| ())
+}
+
+/// Resolves the controller's parameters from its command line (params files, then `-p`).
+pub fn resolve_params(args: &fjr_ros::ros_args::RosArgs, id: &NodeIdentity) -> Result<ParamSet, ParamError> {
+    let p = node_params::resolve_from_args(args, CONTROLLER_PARAMS, &id.fully_qualified_name(), &[PLANT_PARAMS])?;
+    check(&p)?;
+    Ok(p)
+}
+
+/// What a finished run reports.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerSummary {
+    /// Counters.
+    pub counters: crate::logic::Counters,
+}
+
+/// The controller node (endpoints declared before the node: they must be dropped first).
+pub struct ControllerNode {
+    cmd_pub: Publisher<JointState>,
+    mode_pub: Publisher<StringMsg>,
+    state_pub: Publisher<Float64MultiArray>,
+    diag_pub: Publisher<DiagnosticArray>,
+    ros2_control_pub: Option<Publisher<Float64MultiArray>>,
+    joint_sub: Subscription<JointState>,
+    motor_sub: Subscription<JointState>,
+    wrench_sub: Subscription<WrenchStamped>,
+    node: Node,
+    id: NodeIdentity,
+    logic: ControllerLogic,
+    live: LiveParams,
+    param_rx: mpsc::Receiver<String>,
+    diag_period: f64,
+    failed_publishes: u64,
+    latency_sum: f64,
+    latency_max: f64,
+    latency_n: u64,
+}
+
+impl ControllerNode {
+    /// Creates the node, its topics and its parameter services.
+    pub fn new(ctx: &Context, id: NodeIdentity, params: ParamSet) -> Result<Self> {
+        let logic = ControllerLogic::new(&params).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let diag_period = params.f64("diagnostics_period");
+        let ros2_control = params.bool("ros2_control.enabled").then(|| params.str("ros2_control.topic").to_string());
+        let (opts, live, param_rx) = node_params::declare(params, check)?;
+        let mut node = ctx.new_node(id.node_name()?, opts.enable_rosout(true)).context("creating the controller node")?;
+        let q = state_qos();
+        let cmd_pub = topics::publisher(&mut node, &id, "fjr/torque_cmd", &q)?;
+        let mode_pub = topics::publisher(&mut node, &id, "fjr/controller/mode", &latched_qos())?;
+        let state_pub = topics::publisher(&mut node, &id, "fjr/controller/state", &q)?;
+        let diag_pub = topics::publisher(&mut node, &id, "/diagnostics", &q)?;
+        let ros2_control_pub = match ros2_control {
+            Some(t) => Some(topics::publisher(&mut node, &id, &t, &q)?),
+            None => None,
+        };
+        let joint_sub = topics::subscription(&mut node, &id, "joint_states", &q)?;
+        let motor_sub = topics::subscription(&mut node, &id, "motor_states", &q)?;
+        let wrench_sub = topics::subscription(&mut node, &id, "fjr/wrench", &q)?;
+        Ok(Self {
+            cmd_pub,
+            mode_pub,
+            state_pub,
+            diag_pub,
+            ros2_control_pub,
+            joint_sub,
+            motor_sub,
+            wrench_sub,
+            node,
+            id,
+            logic,
+            live,
+            param_rx,
+            diag_period,
+            failed_publishes: 0,
+            latency_sum: 0.0,
+            latency_max: 0.0,
+            latency_n: 0,
+        })
+    }
+
+    /// Answers states until `stop` turns true.
+    pub async fn run(mut self, mut stop: watch::Receiver<bool>) -> Result<ControllerSummary> {
+        let spinner = self.node.spinner().context("starting the spinner")?;
+        let spin = tokio::spawn(spinner.spin());
+        log::info!(
+            "{}: {} controller, waiting for states on {}",
+            self.id.fully_qualified_name(),
+            self.logic.controller().config().law.as_str(),
+            self.id.resolve("joint_states").unwrap_or_default()
+        );
+        let start = Instant::now();
+        let mut tick = tokio::time::interval(Duration::from_millis(10));
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        let mut next_diag = 0.0;
+        loop {
+            let now = || start.elapsed().as_secs_f64();
+            tokio::select! {
+                biased;
+                _ = stop.changed() => if *stop.borrow() { break },
+                r = self.joint_sub.async_take() => {
+                    let t = now();
+                    match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| joint_state_pv(&m).map(|(q, dq)| (m.header.stamp, Part::Link(q, dq))).map_err(|e| e.to_string())) {
+                        Ok((s, p)) => self.feed(s, p, t),
+                        Err(e) => self.rejected("joint_states", &e),
+                    }
+                }
+                r = self.motor_sub.async_take() => {
+                    let t = now();
+                    match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| joint_state_pv(&m).map(|(th, dth)| (m.header.stamp, Part::Motor(th, dth))).map_err(|e| e.to_string())) {
+                        Ok((s, p)) => self.feed(s, p, t),
+                        Err(e) => self.rejected("motor_states", &e),
+                    }
+                }
+                r = self.wrench_sub.async_take() => {
+                    let t = now();
+                    match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| wrench_force(&m, BASE_FRAME).map(|f| (m.header.stamp, Part::Wrench(f))).map_err(|e| e.to_string())) {
+                        Ok((s, p)) => self.feed(s, p, t),
+                        Err(e) => self.rejected("fjr/wrench", &e),
+                    }
+                }
+                _ = tick.tick() => {
+                    let t = now();
+                    self.apply_params();
+                    if self.logic.check_stale(t) {
+                        log::warn!("{}: no state for {:.3} s: stopped commanding until states resume", self.id.fully_qualified_name(), self.live.snapshot().f64("state_timeout"));
+                    }
+                    if t >= next_diag {
+                        self.publish_diagnostics();
+                        next_diag = t + self.diag_period;
+                    }
+                }
+            }
+        }
+        let summary = ControllerSummary { counters: self.logic.counters() };
+        fjr_ros::shutdown_node(self, spin).await;
+        Ok(summary)
+    }
+
+    fn rejected(&mut self, topic: &str, e: &str) {
+        self.logic.reject();
+        log_rejected(&format!("message on {topic}"), &e, self.logic.counters().rejected);
+    }
+
+    fn apply_params(&mut self) {
+        while let Ok(name) = self.param_rx.try_recv() {
+            let p = self.live.snapshot();
+            match self.logic.retune(&p) {
+                Ok(()) => log::info!("{}: parameter '{name}' set to {}", self.id.fully_qualified_name(), p.get(&name)),
+                Err(e) => log::error!("{}: parameter '{name}' accepted but not applied: {e}", self.id.fully_qualified_name()),
+            }
+        }
+    }
+
+    fn feed(&mut self, stamp: Time, part: Part, t_received: f64) {
+        let was_stale = self.logic.is_stale();
+        let Some(a) = self.logic.input(stamp.as_nanos() as Stamp, part, t_received) else { return };
+        if was_stale && !self.logic.is_stale() {
+            log::info!("{}: states resumed: commanding again (observer restarted)", self.id.fully_qualified_name());
+        }
+        self.answer(stamp, &a);
+    }
+
+    fn answer(&mut self, stamp: Time, a: &Answer) {
+        let started = Instant::now();
+        let mut ok = self.cmd_pub.publish(torque_command(stamp, &a.output.tau)).is_ok();
+        if !a.repeated {
+            if let Some(p) = &self.ros2_control_pub {
+                ok &= p.publish(Float64MultiArray { data: a.output.tau.as_slice().to_vec(), ..Default::default() }).is_ok();
+            }
+            ok &= self.state_pub.publish(controller_state(stamp, &a.measurement, &a.output)).is_ok();
+            if let Some(mode) = a.mode_changed {
+                ok &= self.mode_pub.publish(StringMsg::from(mode.as_str())).is_ok();
+                log::info!("{}: mode -> {} (ω = {:.3}, t = {:.3} s)", self.id.fully_qualified_name(), mode.as_str(), a.output.terms.omega, stamp.as_secs_f64());
+            }
+        }
+        if !ok {
+            self.failed_publishes += 1;
+        }
+        let l = started.elapsed().as_secs_f64();
+        self.latency_sum += l;
+        self.latency_max = self.latency_max.max(l);
+        self.latency_n += 1;
+    }
+
+    fn publish_diagnostics(&mut self) {
+        let c = self.logic.counters();
+        let stale = self.logic.is_stale();
+        let level = if stale {
+            DiagnosticStatus::ERROR
+        } else if c.answered == 0 || c.rejected > 0 {
+            DiagnosticStatus::WARN
+        } else {
+            DiagnosticStatus::OK
+        };
+        let message = if stale {
+            "states stale: not commanding".to_string()
+        } else if c.answered == 0 {
+            "waiting for the first state".to_string()
+        } else {
+            format!("answering, mode {}", self.logic.mode().map_or("-", |m| m.as_str()))
+        };
+        let mean = if self.latency_n > 0 { self.latency_sum / self.latency_n as f64 } else { 0.0 };
+        let st = self.logic.controller().state();
+        let status = DiagnosticStatus {
+            level,
+            name: format!("{CONTROLLER_NODE}: control loop"),
+            message,
+            hardware_id: self.id.fully_qualified_name(),
+            values: vec![
+                KeyValue::new("law", self.logic.controller().config().law.as_str()),
+                KeyValue::new("mode", self.logic.mode().map_or("-", |m| m.as_str())),
+                KeyValue::new("omega", format!("{:.6}", st.omega)),
+                KeyValue::new("states_answered", c.answered),
+                KeyValue::new("states_repeated", c.repeated),
+                KeyValue::new("rejected_messages", c.rejected),
+                KeyValue::new("out_of_order_states", c.out_of_order),
+                KeyValue::new("saturated_periods", c.saturated),
+                KeyValue::new("stale_events", c.stale_events),
+                KeyValue::new("failed_publishes", self.failed_publishes),
+                KeyValue::new("mean_publish_time_us", format!("{:.1}", mean * 1e6)),
+                KeyValue::new("max_publish_time_us", format!("{:.1}", self.latency_max * 1e6)),
+            ],
+        };
+        self.latency_max = 0.0;
+        let msg = DiagnosticArray { header: Header { stamp: Time::now(), frame_id: String::new() }, status: vec![status] };
+        if self.diag_pub.publish(msg).is_err() {
+            self.failed_publishes += 1;
+        }
+    }
+}

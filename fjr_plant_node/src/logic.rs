@@ -1,0 +1,327 @@
+//! The plant node's behaviour without transport or clock: what torque to apply, when the brake
+//! holds, the watchdog, injected wrenches with their timeout, rejected-message counting.
+//!
+//! Time is passed in: `now` is a monotonic time in seconds used only for peer timeouts; the plant's
+//! own scenario time is `k·dt`, counted from the first command (the brake release), so the scheduled
+//! force events happen at the same scenario times whatever the start order of the nodes.
+
+use fjr_core::config::plant_config;
+use fjr_core::force::ForceSchedule;
+use fjr_core::nalgebra::Vector2;
+use fjr_core::params::{ParamError, ParamSet};
+use fjr_core::plant::Plant;
+
+/// What the plant does while it has no fresh command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SafeAction {
+    /// Lock the motors where they are (θ held, θ̇ = 0), as before the first command.
+    Brake,
+    /// τ = −D θ̇.
+    Damping(Vector2<f64>),
+    /// τ = 0: the arm goes limp.
+    ZeroTorque,
+}
+
+/// Runtime-retunable plant-node settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings {
+    /// Injected wrench hold time after its last message \[s\].
+    pub wrench_cmd_timeout: f64,
+    /// Command silence that trips the watchdog \[s\].
+    pub watchdog_timeout: f64,
+    /// The watchdog's safe action.
+    pub safe_action: SafeAction,
+}
+
+impl Settings {
+    /// From the node's parameters.
+    pub fn from_params(p: &ParamSet) -> Self {
+        let safe_action = match p.str("watchdog.action") {
+            "damping" => SafeAction::Damping(p.vec2("watchdog.damping")),
+            "zero_torque" => SafeAction::ZeroTorque,
+            _ => SafeAction::Brake,
+        };
+        Self { wrench_cmd_timeout: p.f64("wrench_cmd_timeout"), watchdog_timeout: p.f64("watchdog.timeout"), safe_action }
+    }
+}
+
+/// Where the plant is in its life.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// No command yet: motors braked, scenario time not started.
+    WaitingForController,
+    /// Applying commands.
+    Running,
+    /// The controller went silent: applying the safe action.
+    Watchdog,
+}
+
+impl Phase {
+    /// For diagnostics.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Phase::WaitingForController => "braked, waiting for the first torque command",
+            Phase::Running => "running",
+            Phase::Watchdog => "watchdog: controller silent, safe action applied",
+        }
+    }
+}
+
+/// Counters for diagnostics.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Counters {
+    /// Accepted torque commands.
+    pub commands: u64,
+    /// Rejected torque commands (bad names, lengths, non-finite values).
+    pub rejected_commands: u64,
+    /// Accepted injected wrenches.
+    pub wrenches: u64,
+    /// Rejected injected wrenches.
+    pub rejected_wrenches: u64,
+    /// Times the watchdog tripped.
+    pub watchdog_trips: u64,
+    /// Control periods integrated since release.
+    pub steps: u64,
+}
+
+/// The plant node's logic.
+#[derive(Debug, Clone)]
+pub struct PlantLogic {
+    plant: Plant,
+    events: ForceSchedule,
+    dt: f64,
+    settings: Settings,
+    phase: Phase,
+    k: u64,
+    brake_theta: Vector2<f64>,
+    command: Option<(Vector2<f64>, f64)>,
+    wrench: Option<(Vector2<f64>, f64)>,
+    counters: Counters,
+}
+
+/// What one step applied.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Applied {
+    /// Motor torque applied over the period \[N·m\].
+    pub tau: Vector2<f64>,
+    /// Phase during the period.
+    pub phase: Phase,
+}
+
+impl PlantLogic {
+    /// Builds the logic from the node's parameters.
+    pub fn new(p: &ParamSet) -> Result<Self, ParamError> {
+        let (cfg, events) = plant_config(p)?;
+        let brake_theta = cfg.initial.theta;
+        Ok(Self {
+            plant: Plant::new(cfg),
+            events,
+            dt: 1.0 / p.f64("control_rate"),
+            settings: Settings::from_params(p),
+            phase: Phase::WaitingForController,
+            k: 0,
+            brake_theta,
+            command: None,
+            wrench: None,
+            counters: Counters::default(),
+        })
+    }
+
+    /// Applies retuned runtime settings.
+    pub fn set_settings(&mut self, s: Settings) {
+        self.settings = s;
+    }
+
+    /// Control period \[s\].
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Periods integrated since release: scenario time is `k()·dt()`.
+    pub fn k(&self) -> u64 {
+        self.k
+    }
+
+    /// Scenario time \[s\].
+    pub fn t(&self) -> f64 {
+        self.k as f64 * self.dt
+    }
+
+    /// Current phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// Counters.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// The plant (state, model).
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// Stores a validated torque command received at `now`.
+    pub fn command(&mut self, tau: Vector2<f64>, now: f64) {
+        self.counters.commands += 1;
+        self.command = Some((tau, now));
+        if self.phase != Phase::Running {
+            // First command (brake release) or the controller is back after a watchdog trip.
+            self.phase = Phase::Running;
+        }
+    }
+
+    /// Counts a rejected torque command.
+    pub fn reject_command(&mut self) {
+        self.counters.rejected_commands += 1;
+    }
+
+    /// Stores a validated injected wrench received at `now`.
+    pub fn inject_wrench(&mut self, f: Vector2<f64>, now: f64) {
+        self.counters.wrenches += 1;
+        self.wrench = Some((f, now));
+    }
+
+    /// Counts a rejected injected wrench.
+    pub fn reject_wrench(&mut self) {
+        self.counters.rejected_wrenches += 1;
+    }
+
+    /// The injected wrench in force at `now` (zero after its timeout).
+    pub fn injected(&self, now: f64) -> Vector2<f64> {
+        match self.wrench {
+            Some((f, at)) if now - at <= self.settings.wrench_cmd_timeout => f,
+            _ => Vector2::zeros(),
+        }
+    }
+
+    /// The tip force at scenario time `t` given the injected wrench `inj`: scheduled events run on
+    /// scenario time and only once released.
+    fn force_at(&self, t: f64, inj: Vector2<f64>) -> Vector2<f64> {
+        if self.phase == Phase::WaitingForController {
+            inj
+        } else {
+            self.events.force_at(t) + inj
+        }
+    }
+
+    /// The tip force a force sensor measures now.
+    pub fn measured_force(&self, now: f64) -> Vector2<f64> {
+        self.force_at(self.t(), self.injected(now))
+    }
+
+    /// Updates the phase for the time `now` (watchdog).
+    pub fn check_watchdog(&mut self, now: f64) {
+        if self.phase == Phase::Running {
+            if let Some((_, at)) = self.command {
+                if now - at > self.settings.watchdog_timeout {
+                    self.phase = Phase::Watchdog;
+                    self.counters.watchdog_trips += 1;
+                    self.brake_theta = self.plant.state().theta;
+                }
+            }
+        }
+    }
+
+    /// Integrates one control period from the current state: the latest command (zero-order hold),
+    /// or the safe action; scenario time advances only once released.
+    pub fn step(&mut self, now: f64) -> Applied {
+        self.check_watchdog(now);
+        let inj = self.injected(now);
+        let phase = self.phase;
+        let x = *self.plant.state();
+        let model = self.plant.config().model;
+        let (tau, brake) = match (phase, self.settings.safe_action) {
+            (Phase::Running, _) => (self.command.map_or(Vector2::zeros(), |c| c.0), false),
+            (Phase::WaitingForController, _) | (Phase::Watchdog, SafeAction::Brake) => {
+                // A brake holds the rotor: the torque that keeps θ̈ = 0 at θ̇ = 0 is the spring torque.
+                (model.spring_torque(&x.q, &x.theta) + model.motor_damping.component_mul(&x.dtheta), true)
+            }
+            (Phase::Watchdog, SafeAction::Damping(d)) => (-d.component_mul(&x.dtheta), false),
+            (Phase::Watchdog, SafeAction::ZeroTorque) => (Vector2::zeros(), false),
+        };
+        let t = self.t();
+        let dt = self.dt;
+        let (events, released) = (&self.events, phase != Phase::WaitingForController);
+        let f = |ts: f64| if released { events.force_at(ts) + inj } else { inj };
+        self.plant.step(t, dt, &tau, &f);
+        if brake {
+            self.plant.hold_motors(self.brake_theta);
+        }
+        if phase != Phase::WaitingForController {
+            self.k += 1;
+            self.counters.steps += 1;
+        }
+        Applied { tau, phase }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fjr_core::config::PLANT_PARAMS;
+    use fjr_core::params::ParamValue;
+
+    fn logic() -> PlantLogic {
+        let mut p = ParamSet::defaults(PLANT_PARAMS);
+        for (n, v) in [("force_events.start", 0.5), ("force_events.end", 1.0), ("force_events.ramp", 0.0), ("force_events.fx", 3.0), ("force_events.fy", 0.0)] {
+            p.set(n, &ParamValue::DoubleArray(vec![v])).unwrap();
+        }
+        PlantLogic::new(&p).unwrap()
+    }
+
+    #[test]
+    fn brake_holds_the_arm_until_the_first_command_and_time_does_not_start() {
+        let mut l = logic();
+        let x0 = *l.plant().state();
+        for i in 0..2000 {
+            let a = l.step(i as f64 * 1e-3);
+            assert_eq!(a.phase, Phase::WaitingForController);
+        }
+        assert_eq!(l.k(), 0);
+        assert!((l.plant().state().q - x0.q).norm() < 1e-9, "{:?}", l.plant().state());
+        // The scheduled event (0.5–1.0 s scenario time) has not fired although 2 s passed.
+        assert_eq!(l.measured_force(2.0), Vector2::zeros());
+        l.command(Vector2::new(1.0, 2.0), 2.0);
+        assert_eq!(l.step(2.0).phase, Phase::Running);
+        assert_eq!(l.k(), 1);
+    }
+
+    #[test]
+    fn watchdog_trips_after_silence_and_recovers() {
+        let mut l = logic();
+        let hold = l.plant().spring_torque();
+        l.command(hold, 0.0);
+        for i in 0..100 {
+            l.step(i as f64 * 1e-3);
+        }
+        assert_eq!(l.phase(), Phase::Running);
+        let a = l.step(0.2);
+        assert_eq!(a.phase, Phase::Watchdog);
+        assert_eq!(l.counters().watchdog_trips, 1);
+        let theta = l.plant().state().theta;
+        for i in 0..500 {
+            l.step(0.2 + i as f64 * 1e-3);
+        }
+        assert!((l.plant().state().theta - theta).norm() < 1e-9, "brake holds the motors");
+        l.command(hold, 0.8);
+        assert_eq!(l.step(0.8).phase, Phase::Running);
+    }
+
+    #[test]
+    fn injected_wrench_holds_until_timeout_and_adds_to_events() {
+        let mut l = logic();
+        l.command(l.plant().spring_torque(), 0.0);
+        l.inject_wrench(Vector2::new(0.0, -1.0), 0.0);
+        assert_eq!(l.measured_force(0.4), Vector2::new(0.0, -1.0));
+        assert_eq!(l.measured_force(0.6), Vector2::zeros());
+        for i in 0..600 {
+            l.command(l.plant().spring_torque(), i as f64 * 1e-3);
+            l.inject_wrench(Vector2::new(0.0, -1.0), i as f64 * 1e-3);
+            l.step(i as f64 * 1e-3);
+        }
+        // Scenario time 0.6 s: event (3, 0) plus injection (0, −1).
+        assert_eq!(l.measured_force(0.6), Vector2::new(3.0, -1.0));
+    }
+}
