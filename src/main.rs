@@ -14,8 +14,9 @@ use std::process::ExitCode;
 #[derive(Parser)]
 #[command(name = "fjr", version, about = "Flexible joint robot: unified vibration suppression and compliance control")]
 struct Cli {
+    /// Without a subcommand: `launch` with its defaults (the paper's scenario in real time).
     #[command(subcommand)]
-    cmd: Cmd,
+    cmd: Option<Cmd>,
 }
 
 #[derive(clap::Args, Clone)]
@@ -52,6 +53,20 @@ enum Cmd {
         #[command(flatten)]
         params: ParamArgs,
     },
+    /// Run both ROS 2 nodes in this process over DDS, with a live status line and a summary.
+    Launch {
+        #[command(flatten)]
+        params: ParamArgs,
+        /// Lockstep clock mode (deterministic, as fast as the round trip allows) instead of realtime.
+        #[arg(long)]
+        lockstep: bool,
+        /// Scenario duration [s].
+        #[arg(long, default_value_t = 12.0)]
+        duration: f64,
+        /// Namespace of both nodes.
+        #[arg(long, default_value = "/")]
+        namespace: String,
+    },
     /// Print the parameter reference of both nodes as Markdown.
     Params,
 }
@@ -71,29 +86,45 @@ fn main() -> ExitCode {
     }
 }
 
-fn resolve(args: &ParamArgs) -> std::result::Result<ScenarioParams, String> {
-    let src = ParamSources::from_files(&args.params_file).map_err(|e| e.to_string())?;
-    let mut plant_src = src.clone();
-    let mut ctrl_src = src;
+/// Splits `-p NODE:NAME:=VALUE` overrides into (plant, controller) lists.
+fn split_overrides(args: &ParamArgs) -> std::result::Result<(Vec<(String, String)>, Vec<(String, String)>), String> {
+    let (mut plant, mut ctrl) = (Vec::new(), Vec::new());
     for p in &args.param {
         let (node, rest) = p.split_once(':').ok_or_else(|| format!("-p {p}: expected NODE:NAME:=VALUE"))?;
         let (name, value) = rest.split_once(":=").ok_or_else(|| format!("-p {p}: expected NODE:NAME:=VALUE"))?;
         let ov = (name.to_string(), value.to_string());
         match node {
-            "plant" => plant_src.overrides.push(ov),
-            "controller" => ctrl_src.overrides.push(ov),
+            "plant" => plant.push(ov),
+            "controller" => ctrl.push(ov),
             "all" => {
-                plant_src.overrides.push(ov.clone());
-                ctrl_src.overrides.push(ov);
+                plant.push(ov.clone());
+                ctrl.push(ov);
             }
             other => return Err(format!("-p {p}: unknown node '{other}' (plant, controller or all)")),
         }
     }
+    Ok((plant, ctrl))
+}
+
+fn resolve(args: &ParamArgs) -> std::result::Result<ScenarioParams, String> {
+    let src = ParamSources::from_files(&args.params_file).map_err(|e| e.to_string())?;
+    let (plant, ctrl) = split_overrides(args)?;
+    let mut plant_src = src.clone();
+    let mut ctrl_src = src;
+    plant_src.overrides = plant;
+    ctrl_src.overrides = ctrl;
     ScenarioParams::resolve_each(&plant_src, &ctrl_src, "/").map_err(|e| e.to_string())
 }
 
 fn run(cli: Cli) -> Result<ExitCode> {
-    match cli.cmd {
+    let cmd = cli.cmd.unwrap_or(Cmd::Launch {
+        params: ParamArgs { params_file: vec![PathBuf::from("config/paper.yaml")], param: Vec::new() },
+        lockstep: false,
+        duration: 12.0,
+        namespace: "/".into(),
+    });
+    match cmd {
+        Cmd::Launch { params, lockstep, duration, namespace } => launch(params, lockstep, duration, namespace),
         Cmd::Sim { params, duration, csv, plot, metrics_json } => {
             let p = match resolve(&params) {
                 Ok(p) => p,
@@ -157,6 +188,78 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+fn launch(params: ParamArgs, lockstep: bool, duration: f64, namespace: String) -> Result<ExitCode> {
+    use fjr::launch::{self, LaunchOptions};
+    let (plant_overrides, controller_overrides) = match split_overrides(&params) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(EXIT_BAD_CONFIG));
+        }
+    };
+    if !(duration.is_finite() && duration > 0.0) {
+        eprintln!("error: --duration {duration}: must be finite and > 0");
+        return Ok(ExitCode::from(EXIT_BAD_CONFIG));
+    }
+    let opts = LaunchOptions {
+        params_files: params.params_file.clone(),
+        plant_overrides,
+        controller_overrides,
+        lockstep,
+        duration,
+        namespace,
+        domain: None,
+        verbose: true,
+    };
+    let p = match launch::resolve(&opts) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(EXIT_BAD_CONFIG));
+        }
+    };
+    // The status line reports modes; the nodes' own info lines would repeat them.
+    fjr_ros::logging::init(&["warn".to_string()]);
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let files: Vec<String> = params.params_file.iter().map(|f| f.display().to_string()).collect();
+    println!(
+        "fjr launch: {} on {}, {} mode, {duration} s (Ctrl-C stops)",
+        p.controller.str("law"),
+        files.join(" + "),
+        if lockstep { "lockstep" } else { p.plant.str("clock_mode") }
+    );
+    let started = std::time::Instant::now();
+    let result = rt.block_on(async {
+        let (tx, rx) = tokio::sync::watch::channel(false);
+        tokio::spawn(async move {
+            fjr_ros::cli::wait_for_shutdown_signal().await;
+            let _ = tx.send(true);
+        });
+        launch::launch(&opts, p, rx).await
+    })?;
+    let wall = started.elapsed().as_secs_f64();
+    let t = result.samples.last().map_or(0.0, |s| s.t);
+    println!(
+        "fjr launch: {} states observed over {t:.3} s of scenario time in {wall:.2} s wall ({:.1}x real time)",
+        result.samples.len(),
+        t / wall.max(1e-9)
+    );
+    println!(
+        "  plant: {} steps, {} commands, {} rejected, {} watchdog trips; controller: {} states answered, {} rejected",
+        result.plant.counters.steps,
+        result.plant.counters.commands,
+        result.plant.counters.rejected_commands,
+        result.plant.counters.watchdog_trips,
+        result.controller.counters.answered,
+        result.controller.counters.rejected
+    );
+    for (t, mode) in &result.transitions {
+        println!("  t = {t:8.4} s  mode -> {}", mode.as_str());
+    }
+    print!("{}", result.metrics.table());
+    Ok(ExitCode::SUCCESS)
 }
 
 fn write_csv(path: &PathBuf, samples: &[Sample], sc: &Scenario) -> std::io::Result<()> {

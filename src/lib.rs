@@ -1,0 +1,4 @@
+//! The `fjr` package: the launcher that runs both ROS 2 nodes in one process (used by `fjr launch`
+//! and the integration tests). The offline simulator and the math live in `fjr_core`.
+
+pub mod launch;

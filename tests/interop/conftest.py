@@ -1,0 +1,259 @@
+"""Fixtures for the rclpy interop suite: launch our binaries, an rclpy context per test.
+
+Every test gets its own ROS_DOMAIN_ID (so tests can run in parallel), its own rclpy Context and
+node, and a `launch` factory that starts fjr_plant_node / fjr_controller_node as separate
+processes. Processes are stopped with SIGTERM at teardown and must exit 0 (clean shutdown is part
+of the interface); their stderr is printed when a test fails.
+
+Run inside a loopback-only network namespace (see tests/interop/README.md).
+"""
+import itertools
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+REPO = Path(__file__).resolve().parents[2]
+BIN_DIR = Path(os.environ.get("FJR_BIN_DIR", REPO / "target" / "release"))
+CONFIG = REPO / "config"
+PAPER = CONFIG / "paper.yaml"
+REGULATION = CONFIG / "scenarios" / "regulation.yaml"
+EXAMPLES = REPO / "examples"
+PYTHON = sys.executable
+Q_D = (math.pi / 4, math.pi / 6)
+
+# Distinct domain per test; offset per xdist worker so parallel runs never share a domain.
+_worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+_base = int(os.environ.get("FJR_TEST_DOMAIN_BASE", "100")) + 20 * int("".join(c for c in _worker if c.isdigit()) or 0)
+_domains = itertools.count(_base)
+
+SESSION_START = time.monotonic()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    sys.stderr.write(f"\n[fjr interop] suite run time: {time.monotonic() - SESSION_START:.1f} s\n")
+
+
+@pytest.hookimpl(hookwrapper=True, tryfirst=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    rep = outcome.get_result()
+    setattr(item, "rep_" + rep.when, rep)
+
+
+def binary(name):
+    p = BIN_DIR / name
+    if not p.is_file() or not os.access(p, os.X_OK):
+        pytest.fail(
+            f"{p} not found: build it with `cargo build --release -p fjr_plant_node -p fjr_controller_node` "
+            f"or set FJR_BIN_DIR", pytrace=False)
+    return p
+
+
+@pytest.fixture
+def domain_id():
+    return next(_domains)
+
+
+@pytest.fixture
+def ros_env(domain_id):
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env.setdefault("RUST_LOG", "info")
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+class Proc:
+    """One launched process, output captured in files (never blocks on a full pipe)."""
+
+    def __init__(self, name, argv, env, logdir):
+        self.name = name
+        self.argv = argv
+        self.out_path = logdir / f"{name}.stdout"
+        self.err_path = logdir / f"{name}.stderr"
+        self._out = open(self.out_path, "wb")
+        self._err = open(self.err_path, "wb")
+        self.popen = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL, stdout=self._out, stderr=self._err,
+                                      cwd=REPO)
+        self.returncode = None
+
+    def stdout(self):
+        return self.out_path.read_text(errors="replace")
+
+    def stderr(self):
+        return self.err_path.read_text(errors="replace")
+
+    def alive(self):
+        return self.popen.poll() is None
+
+    def stop(self, timeout=10.0):
+        if self.popen.poll() is None:
+            self.popen.send_signal(signal.SIGTERM)
+            try:
+                self.popen.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait()
+                self.returncode = "killed after SIGTERM timeout"
+        if self.returncode is None:
+            self.returncode = self.popen.returncode
+        self._out.close()
+        self._err.close()
+        return self.returncode
+
+    def wait(self, timeout):
+        self.returncode = self.popen.wait(timeout)
+        return self.returncode
+
+
+def _filtered(text, limit=6000):
+    lines = [l for l in text.splitlines() if "udp_sender" not in l]
+    s = "\n".join(lines)
+    return s[-limit:]
+
+
+@pytest.fixture
+def launch(ros_env, tmp_path, request):
+    """launch(kind, *ros_args, name=None, params_files=(PAPER,), params={}, ns=None, remaps={})"""
+    procs = []
+
+    def _launch(kind, *extra, name=None, params_files=(PAPER,), params=None, ns=None, node_name=None,
+                remaps=None, env=None):
+        exe = binary({"plant": "fjr_plant_node", "controller": "fjr_controller_node"}.get(kind, kind))
+        argv = [str(exe), "--ros-args"]
+        for f in params_files:
+            argv += ["--params-file", str(f)]
+        for k, v in (params or {}).items():
+            argv += ["-p", f"{k}:={v}"]
+        if ns:
+            argv += ["-r", f"__ns:={ns}"]
+        if node_name:
+            argv += ["-r", f"__node:={node_name}"]
+        for k, v in (remaps or {}).items():
+            argv += ["-r", f"{k}:={v}"]
+        argv += list(extra)
+        e = dict(ros_env)
+        e.update(env or {})
+        p = Proc(name or f"{kind}{len(procs)}", argv, e, tmp_path)
+        procs.append(p)
+        return p
+
+    def _launch_script(name, script, *args, env=None):
+        e = dict(ros_env)
+        e.update(env or {})
+        p = Proc(name, [PYTHON, str(script), *args], e, tmp_path)
+        procs.append(p)
+        return p
+
+    _launch.script = _launch_script
+    _launch.procs = procs
+    yield _launch
+    bad = []
+    for p in reversed(procs):
+        rc = p.stop()
+        if rc not in (0,) and not p.argv[0] == PYTHON:
+            bad.append((p, rc))
+    failed = getattr(request.node, "rep_call", None) is not None and request.node.rep_call.failed
+    if failed or bad:
+        for p in procs:
+            sys.stderr.write(f"\n===== {p.name}: {' '.join(p.argv)} (exit {p.returncode}) =====\n")
+            sys.stderr.write(_filtered(p.stderr()) + "\n")
+            out = _filtered(p.stdout(), 2000)
+            if out:
+                sys.stderr.write("----- stdout -----\n" + out + "\n")
+    if bad:
+        pytest.fail("not a clean stop on SIGTERM: " + ", ".join(f"{p.name} exit {rc}" for p, rc in bad),
+                    pytrace=False)
+
+
+class Ros:
+    """An rclpy Context + node + executor for one test."""
+
+    def __init__(self, domain_id, name="fjr_interop_test"):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.extra_nodes = []
+
+    def add_node(self, node):
+        self.extra_nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def spin_for(self, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=min(0.01, max(0.0, end - time.monotonic())))
+
+    def wait_for(self, cond, timeout, what="condition", procs=()):
+        """Spins until cond() is true; fails with `what` after `timeout` s (or when a process died)."""
+        end = time.monotonic() + timeout
+        while True:
+            if cond():
+                return
+            for p in procs:
+                if not p.alive():
+                    pytest.fail(f"{p.name} exited with {p.popen.returncode} while waiting for {what}:\n"
+                                + _filtered(p.stderr(), 3000), pytrace=False)
+            if time.monotonic() > end:
+                pytest.fail(f"timed out after {timeout} s waiting for {what}", pytrace=False)
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def spin_until_future(self, future, timeout, what="service call"):
+        self.wait_for(future.done, timeout, what)
+        return future.result()
+
+    def shutdown(self):
+        for n in self.extra_nodes:
+            self.executor.remove_node(n)
+            n.destroy_node()
+        self.executor.remove_node(self.node)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def ros(domain_id):
+    r = Ros(domain_id)
+    yield r
+    r.shutdown()
+
+
+def stamp_s(header_or_stamp):
+    s = getattr(header_or_stamp, "stamp", header_or_stamp)
+    return s.sec + s.nanosec * 1e-9
+
+
+def stamp_ns(header_or_stamp):
+    s = getattr(header_or_stamp, "stamp", header_or_stamp)
+    return s.sec * 10**9 + s.nanosec
+
+
+STATE_FIELDS = [("stamp", 1), ("q", 2), ("dq", 2), ("theta", 2), ("dtheta", 2), ("f_e", 2), ("tau", 2), ("mode", 1),
+                ("omega", 1), ("omega_raw", 1), ("beta", 1), ("e_q", 2), ("s", 2), ("theta_d", 2),
+                ("theta_hat_d", 2), ("e_o", 2), ("e_s", 2), ("p_q", 3), ("p_theta", 4), ("p_theta_o", 4),
+                ("tau_unsaturated", 2)]
+MODE_CODES = {0: "compliance", 1: "transition", 2: "vibration_suppression"}
+
+
+def parse_state(msg):
+    """Float64MultiArray from fjr/controller/state -> {label: [values]} (checks the labelled layout)."""
+    out = {}
+    off = msg.layout.data_offset
+    for d in msg.layout.dim:
+        assert d.stride == d.size, f"dim {d.label}: stride {d.stride} != size {d.size}"
+        out[d.label] = list(msg.data[off:off + d.size])
+        off += d.size
+    assert off == len(msg.data), f"layout covers {off} values, data has {len(msg.data)}"
+    return out
