@@ -1,0 +1,138 @@
+"""Record: examples/record_bag.py records the lockstep compliance scenario into a Jazzy MCAP bag,
+read back with rosbags and, independently, with mcap."""
+import json
+import math
+from pathlib import Path
+
+import yaml
+from mcap.reader import make_reader
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from conftest import EXAMPLES, MODE_CODES
+
+TYPES = {
+    "/joint_states": "sensor_msgs/msg/JointState",
+    "/motor_states": "sensor_msgs/msg/JointState",
+    "/fjr/wrench": "geometry_msgs/msg/WrenchStamped",
+    "/fjr/torque_cmd": "sensor_msgs/msg/JointState",
+    "/fjr/controller/mode": "std_msgs/msg/String",
+    "/fjr/controller/state": "std_msgs/msg/Float64MultiArray",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+    "/clock": "rosgraph_msgs/msg/Clock",
+}
+
+
+def events(proc):
+    return [json.loads(l) for l in proc.stdout().splitlines() if l.startswith("{")]
+
+
+def stamp(h):
+    return h.stamp.sec + h.stamp.nanosec * 1e-9
+
+
+def state_fields(msg):
+    out, off = {}, msg.layout.data_offset
+    for d in msg.layout.dim:
+        out[d.label] = list(msg.data[off:off + d.size])
+        off += d.size
+    return out
+
+
+def test_record_compliance_scenario_lockstep(launch, ros, tmp_path):
+    bag = tmp_path / "fjr_bag"
+    rec = launch.script("record_bag", EXAMPLES / "record_bag.py", str(bag), "--duration", "12.0",
+                        "--use-sim-time", "--timeout", "90")
+    lock = {"clock_mode": "lockstep"}
+    plant = launch("plant", params=lock)
+    plant_topics = {"/joint_states", "/motor_states", "/fjr/wrench", "/clock", "/diagnostics"}
+    ros.wait_for(lambda: plant_topics <= {e.get("matched") for e in events(rec)}, 30,
+                 "the recorder to match the plant's topics", procs=[rec, plant])
+    ctrl = launch("controller", params=lock)
+    ros.wait_for(lambda: any("done" in e for e in events(rec)), 90, "the recorder to finish", procs=[plant, ctrl])
+    assert rec.wait(10) == 0, rec.stderr()
+    ev = events(rec)
+    print("recorder:", ev[-1])
+    qos = {e["subscribed"]: e["qos"] for e in ev if "subscribed" in e}
+    assert qos["/fjr/controller/mode"]["durability"] == "transient_local"
+    assert all(q["reliability"] == "reliable" for q in qos.values()), qos
+    assert all(q["durability"] == "volatile" for t, q in qos.items() if t != "/fjr/controller/mode"), qos
+
+    # metadata.yaml: rosbag2 version 9, mcap, the QoS the publishers offered.
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    md_topics = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in meta["topics_with_message_count"]}
+    assert {t: m["type"] for t, m in md_topics.items()} == TYPES
+    for t, m in md_topics.items():
+        assert m["serialization_format"] == "cdr"
+        offered = m["offered_qos_profiles"]
+        if isinstance(offered, str):
+            offered = yaml.safe_load(offered)
+        assert offered, t
+        want_durability = 1 if t == "/fjr/controller/mode" else 2  # transient_local / volatile (rmw enum)
+        for o in offered:
+            d = o["durability"]
+            assert d == want_durability or str(d).lower() in ({"transient_local"} if want_durability == 1 else {"volatile"}), (t, o)
+
+    # rosbags, high level: every message deserialises as its standard type.
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    msgs = {t: [] for t in TYPES}  # topic -> [(bag time, msg)]
+    with AnyReader([bag], default_typestore=typestore) as reader:
+        assert {c.topic: c.msgtype for c in reader.connections} == TYPES
+        for conn, t, raw in reader.messages():
+            msgs[conn.topic].append((t, reader.deserialize(raw, conn.msgtype)))
+    assert all(msgs[t] for t in TYPES), {t: len(v) for t, v in msgs.items()}
+
+    # rosbags rosbag2 Reader + Jazzy deserialize_cdr, counted against the high-level pass.
+    n2 = {}
+    with Reader(bag) as r2:
+        for conn, _, raw in r2.messages():
+            typestore.deserialize_cdr(raw, conn.msgtype)
+            n2[conn.topic] = n2.get(conn.topic, 0) + 1
+    assert n2 == {t: len(v) for t, v in msgs.items()}
+
+    # mcap, independently: schemas as ros2msg text, cdr messages, same counts, decodable.
+    mcaps = list(bag.glob("*.mcap"))
+    assert len(mcaps) == 1
+    n3 = {}
+    with open(mcaps[0], "rb") as f:
+        mr = make_reader(f)
+        summary = mr.get_summary()
+        chans = {c.topic: c for c in summary.channels.values()}
+        assert set(chans) == set(TYPES)
+        for topic, c in chans.items():
+            assert c.message_encoding == "cdr", topic
+            s = summary.schemas[c.schema_id]
+            assert s.encoding == "ros2msg" and s.name == TYPES[topic], (topic, s.encoding, s.name)
+            assert s.data, topic
+        for schema, channel, message in mr.iter_messages():
+            typestore.deserialize_cdr(message.data, schema.name)
+            n3[channel.topic] = n3.get(channel.topic, 0) + 1
+    assert n3 == n2
+
+    # Contents: joint names, mode sequence, and the sim-time stamps of the mode changes.
+    for _, m in msgs["/joint_states"][:100]:
+        assert list(m.name) == ["joint1", "joint2"]
+    modes = [m.data for _, m in msgs["/fjr/controller/mode"]]
+    compact = [x for i, x in enumerate(modes) if i == 0 or modes[i - 1] != x]
+    assert compact[0] == "vibration_suppression", compact
+    i = compact.index("compliance")
+    assert "vibration_suppression" in compact[i:], compact
+
+    states = [state_fields(m) for _, m in msgs["/fjr/controller/state"]]
+    seq = [(f["stamp"][0], MODE_CODES[int(f["mode"][0])]) for f in states]
+    seq.sort()
+    to_c = next(t for t, md in seq if md == "compliance")
+    back = next(t for t, md in seq if md == "vibration_suppression" and t > to_c)
+    prev_back = max(t for t, md in seq if md != "vibration_suppression" and t < back)
+    # the stamps are sim time of the plant's states (lockstep): ~7.03 s and ~8.58 s
+    assert 7.0 <= to_c <= 7.1, f"compliance first seen in a state stamped {to_c:.3f} s"
+    assert 8.45 <= prev_back and back <= 8.7, f"back to vibration_suppression between {prev_back:.3f} and {back:.3f} s"
+    js_stamps = [stamp(m.header) for _, m in msgs["/joint_states"]]
+    assert max(js_stamps) >= 12.0 and js_stamps == sorted(js_stamps)
+    # The mode messages' bag (receive) times on the recorder's sim clock agree with the stamps.
+    t_modes = [t * 1e-9 for t, m in msgs["/fjr/controller/mode"]]
+    j = modes.index("compliance")
+    assert abs(t_modes[j] - to_c) < 0.3, (t_modes, to_c)
+    print("mode changes:", to_c, prev_back, back, "mode bag times:", t_modes, compact)
