@@ -138,3 +138,50 @@ fn wrench_injected_by_a_third_node_causes_the_transition() {
     assert_eq!(s.f_e, Vector2::new(0.0, -3.0));
     assert!(r.metrics.final_error_norm < 0.2, "{}", r.metrics.table());
 }
+
+#[test]
+fn plant_with_use_sim_time_follows_an_external_clock() {
+    if !isolate_or_reexec("plant_with_use_sim_time_follows_an_external_clock") {
+        return;
+    }
+    let mut o = opts(&["regulation"], 2.0, 65);
+    o.lockstep = false;
+    o.plant_overrides = vec![("use_sim_time".into(), "true".into())];
+    let p = resolve(&o).unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+    let (r, published) = rt.block_on(async {
+        // An external clock (as Gazebo or `ros2 bag play --clock` would be) starting at 100 s and
+        // advancing in 10 ms ticks.
+        let ctx = fjr_ros::context::create_context_in_domain(65).unwrap();
+        let id = NodeIdentity::from_args(&RosArgs::default(), "external_clock", "/").unwrap();
+        let mut node = ctx.new_node(id.node_name().unwrap(), ros2_client::NodeOptions::new().enable_rosout(false)).unwrap();
+        let clock = fjr_ros::sim_clock::ClockPublisher::new(&mut node, &id).unwrap();
+        let (stop_tx, mut stop_rx) = watch::channel(false);
+        let ticker = tokio::spawn(async move {
+            let mut k = 0u64;
+            let mut iv = tokio::time::interval(std::time::Duration::from_millis(2));
+            loop {
+                tokio::select! {
+                    _ = iv.tick() => {}
+                    _ = stop_rx.changed() => return k,
+                }
+                clock.publish(Time::from_nanos(100_000_000_000 + k * 10_000_000)).unwrap();
+                k += 1;
+            }
+        });
+        let (_tx, rx) = watch::channel(false);
+        let r = launch(&o, p, rx).await.unwrap();
+        stop_tx.send(true).unwrap();
+        let k = ticker.await.unwrap();
+        drop(node);
+        (r, k)
+    });
+    assert!((r.plant.t - 2.0).abs() < 1e-9, "the plant reached t = {}", r.plant.t);
+    assert!(published > 200, "{published} clock ticks");
+    // Every observed state carries an external clock time: 100 s + a multiple of 10 ms.
+    assert!(r.samples.len() > 100);
+    for s in &r.samples {
+        let ticks = s.t / 0.01;
+        assert!((ticks - ticks.round()).abs() < 1e-6, "stamp offset {} is not on the external clock's 10 ms grid", s.t);
+    }
+}

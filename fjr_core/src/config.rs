@@ -36,7 +36,7 @@ macro_rules! shared_params {
             p("clock_mode", T::String, D::Str("realtime"), Rule::OneOf(CLOCK_MODES), "", FIXED,
               "`realtime`: the plant runs on wall-clock deadlines; `lockstep`: it publishes /clock and advances only when the command answering the last state has arrived (shared)."),
             p("use_sim_time", T::Bool, D::Bool(false), Rule::None, "", FIXED,
-              "Standard ROS parameter: stamp with the /clock time (set automatically in lockstep mode)."),
+              "Standard ROS parameter. Plant in realtime mode: follow an external /clock (rosgraph_msgs/Clock), one control period per dt of it, stamps = /clock time. In lockstep the plant is the clock."),
             p("diagnostics_period", T::Double, D::Double(1.0), Rule::Range(0.01, 3600.0), "s", RT,
               "Period of /diagnostics messages."),
         ]

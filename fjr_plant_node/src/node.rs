@@ -11,7 +11,7 @@ use fjr_ros::context::state_qos;
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::node_params::{self, LiveParams};
-use fjr_ros::sim_clock::ClockPublisher;
+use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
 use fjr_ros::topics;
 use ros2_client::{Context, Node, Publisher, Subscription};
 use std::sync::mpsc;
@@ -54,6 +54,7 @@ pub struct PlantNode {
     wrench_pub: Publisher<WrenchStamped>,
     diag_pub: Publisher<DiagnosticArray>,
     clock: Option<ClockPublisher>,
+    clock_follower: Option<ClockFollower>,
     torque_sub: Subscription<JointState>,
     wrench_sub: Subscription<WrenchStamped>,
     node: Node,
@@ -85,7 +86,10 @@ impl PlantNode {
     pub fn new(ctx: &Context, id: NodeIdentity, params: ParamSet) -> Result<Self> {
         let logic = PlantLogic::new(&params).map_err(|e| anyhow::anyhow!("{e}"))?;
         let lockstep = params.str("clock_mode") == "lockstep";
-        let sim_time = lockstep || params.bool("use_sim_time");
+        // In lockstep the plant is the clock; with use_sim_time (realtime mode) it follows an external
+        // /clock (Gazebo, `ros2 bag play --clock`, an rclpy script) instead of the wall clock.
+        let follow_clock = !lockstep && params.bool("use_sim_time");
+        let sim_time = lockstep || follow_clock;
         let diag_period = params.f64("diagnostics_period");
         let (opts, live, param_rx) = node_params::declare(params, check)?;
         let mut node = ctx.new_node(id.node_name()?, opts.enable_rosout(true)).context("creating the plant node")?;
@@ -94,7 +98,8 @@ impl PlantNode {
         let motor_pub = topics::publisher(&mut node, &id, "motor_states", &q)?;
         let wrench_pub = topics::publisher(&mut node, &id, "fjr/wrench", &q)?;
         let diag_pub = topics::publisher(&mut node, &id, "/diagnostics", &q)?;
-        let clock = if sim_time { Some(ClockPublisher::new(&mut node, &id)?) } else { None };
+        let clock = if lockstep { Some(ClockPublisher::new(&mut node, &id)?) } else { None };
+        let clock_follower = if follow_clock { Some(ClockFollower::new(&mut node, &id)?) } else { None };
         let torque_sub = topics::subscription(&mut node, &id, "fjr/torque_cmd", &q)?;
         let wrench_sub = topics::subscription(&mut node, &id, "fjr/wrench_cmd", &q)?;
         Ok(Self {
@@ -103,6 +108,7 @@ impl PlantNode {
             wrench_pub,
             diag_pub,
             clock,
+            clock_follower,
             torque_sub,
             wrench_sub,
             node,
@@ -130,6 +136,8 @@ impl PlantNode {
         );
         let summary = if self.lockstep {
             self.run_lockstep(&mut stop, max_time).await
+        } else if self.clock_follower.is_some() {
+            self.run_following_clock(&mut stop, max_time).await
         } else {
             let (tx, rx) = tokio::sync::oneshot::channel();
             let stop2 = stop.clone();
@@ -147,7 +155,9 @@ impl PlantNode {
     }
 
     fn stamp(&self, wall: Time) -> Time {
-        if self.sim_time {
+        if let Some(c) = self.clock_follower.as_ref().and_then(|c| c.latest()) {
+            c
+        } else if self.sim_time {
             Time::from_nanos((self.logic.k() as f64 * self.logic.dt() * 1e9).round() as u64)
         } else {
             wall
@@ -317,6 +327,56 @@ impl PlantNode {
         Ok(self.summary())
     }
 
+    /// use_sim_time in realtime mode: one control period per `dt` of the external /clock (several if
+    /// the clock jumps, none while it stands still); stamps are the /clock time.
+    async fn run_following_clock(&mut self, stop: &mut watch::Receiver<bool>, max_time: Option<f64>) -> Result<PlantSummary> {
+        let wall = Instant::now();
+        let dt = self.logic.dt();
+        let mut next_diag = 0.0;
+        let mut last_phase = self.logic.phase();
+        let mut tau = Vector2::zeros();
+        let mut stepped_to: Option<f64> = None;
+        log::info!("{}: use_sim_time: following /clock", self.id.fully_qualified_name());
+        while !*stop.borrow() && max_time.map_or(true, |m| self.logic.t() < m) {
+            let Some(follower) = self.clock_follower.as_mut() else { break };
+            let t = tokio::select! {
+                r = follower.next() => match r { Ok(t) => t.as_secs_f64(), Err(_) => continue },
+                _ = tokio::time::sleep(Duration::from_millis(100)) => { self.maybe_diagnostics(&wall, &mut next_diag); continue }
+                _ = stop.changed() => continue,
+            };
+            let from = *stepped_to.get_or_insert(t);
+            if t < from {
+                log::warn!("{}: /clock jumped back from {from:.3} s to {t:.3} s; following it", self.id.fully_qualified_name());
+                stepped_to = Some(t);
+                continue;
+            }
+            let mut periods = ((t - from) / dt + 1e-9).floor() as u64;
+            if let Some(m) = max_time {
+                let left = ((m - self.logic.t()) / dt - 1e-9).ceil().max(0.0) as u64;
+                periods = periods.min(left);
+            }
+            for _ in 0..periods {
+                self.drain_inputs(t);
+                tau = self.logic.step(t).tau;
+                self.report_phase(&mut last_phase);
+            }
+            stepped_to = Some(from + periods as f64 * dt);
+            if periods > 0 {
+                self.publish_state(self.stamp(Time::ZERO), t, &tau);
+            }
+            self.maybe_diagnostics(&wall, &mut next_diag);
+        }
+        Ok(self.summary())
+    }
+
+    fn maybe_diagnostics(&mut self, wall: &Instant, next_diag: &mut f64) {
+        let now = wall.elapsed().as_secs_f64();
+        if now >= *next_diag {
+            self.publish_diagnostics(now);
+            *next_diag = now + self.diag_period;
+        }
+    }
+
     fn report_phase(&self, last: &mut Phase) {
         let p = self.logic.phase();
         if p != *last {
@@ -346,7 +406,7 @@ impl PlantNode {
         };
         let mut values = vec![
             KeyValue::new("phase", phase.as_str()),
-            KeyValue::new("clock_mode", if self.lockstep { "lockstep" } else { "realtime" }),
+            KeyValue::new("clock_mode", if self.lockstep { "lockstep" } else if self.clock_follower.is_some() { "following /clock" } else { "realtime" }),
             KeyValue::new("scenario_time_s", format!("{:.6}", self.logic.t())),
             KeyValue::new("steps", c.steps),
             KeyValue::new("torque_commands", c.commands),
