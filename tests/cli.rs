@@ -100,3 +100,15 @@ fn check_gains_reports_the_papers_failures_honestly() {
     let s = String::from_utf8_lossy(&out.stdout);
     assert!(s.contains("FAIL Eq.(47) at ω = 1") && s.contains("FAIL Eq.(57) line 1") && s.contains("PASS Eq.(57) line 2"), "{s}");
 }
+
+#[test]
+fn readme_parameter_reference_is_current() {
+    // The README's parameter tables are `fjr params`; regenerate them when a declaration changes.
+    let out = fjr(&["params"]);
+    assert!(out.status.success());
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let reference = String::from_utf8_lossy(&out.stdout);
+    for line in reference.lines().filter(|l| l.starts_with("| `")) {
+        assert!(readme.contains(line), "README.md is missing or has an outdated row:\n{line}\n(regenerate with `fjr params`)");
+    }
+}
