@@ -5,7 +5,7 @@ use anyhow::{anyhow, Context as _, Result};
 use fjr_controller_node::node::{ControllerNode, ControllerSummary};
 use fjr_core::config::{ScenarioParams, CONTROLLER_NODE, PLANT_NODE};
 use fjr_core::controller::Mode;
-use fjr_core::metrics::{self, Metrics};
+use fjr_core::metrics::Metrics;
 use fjr_core::params::ParamSources;
 use fjr_core::sim::{Sample, Scenario};
 use fjr_msgs::convert::{mode_from_str, parse_controller_state};
@@ -87,14 +87,21 @@ pub fn resolve(opts: &LaunchOptions) -> Result<ScenarioParams, String> {
     plant.overrides = opts.plant_overrides.clone();
     ctrl.overrides = opts.controller_overrides.clone();
     if opts.lockstep {
-        plant.overrides.push(("clock_mode".into(), "lockstep".into()));
-        ctrl.overrides.push(("clock_mode".into(), "lockstep".into()));
+        plant
+            .overrides
+            .push(("clock_mode".into(), "lockstep".into()));
+        ctrl.overrides
+            .push(("clock_mode".into(), "lockstep".into()));
     }
     ScenarioParams::resolve_each(&plant, &ctrl, &opts.namespace).map_err(|e| e.to_string())
 }
 
 /// Runs both nodes until the scenario time reaches `opts.duration` or `stop` turns true.
-pub async fn launch(opts: &LaunchOptions, params: ScenarioParams, mut stop: watch::Receiver<bool>) -> Result<LaunchResult> {
+pub async fn launch(
+    opts: &LaunchOptions,
+    params: ScenarioParams,
+    mut stop: watch::Receiver<bool>,
+) -> Result<LaunchResult> {
     let scenario = Scenario::from_params(&params, opts.duration).map_err(|e| anyhow!("{e}"))?;
     let lockstep = params.plant.str("clock_mode") == "lockstep";
     let ctx = match opts.domain {
@@ -104,12 +111,29 @@ pub async fn launch(opts: &LaunchOptions, params: ScenarioParams, mut stop: watc
 
     // The monitor first, so it is listening before anything is said.
     let mon_id = identity("fjr_launch_monitor", &opts.namespace)?;
-    let mut mon = ctx.new_node(mon_id.node_name()?, ros2_client::NodeOptions::new().enable_rosout(false))?;
-    let state_sub = topics::subscription::<Float64MultiArray>(&mut mon, &mon_id, "fjr/controller/state", &state_qos())?;
-    let mode_sub = topics::subscription::<StringMsg>(&mut mon, &mon_id, "fjr/controller/mode", &latched_qos())?;
+    let mut mon = ctx.new_node(
+        mon_id.node_name()?,
+        ros2_client::NodeOptions::new().enable_rosout(false),
+    )?;
+    let state_sub = topics::subscription::<Float64MultiArray>(
+        &mut mon,
+        &mon_id,
+        "fjr/controller/state",
+        &state_qos(),
+    )?;
+    let mode_sub = topics::subscription::<StringMsg>(
+        &mut mon,
+        &mon_id,
+        "fjr/controller/mode",
+        &latched_qos(),
+    )?;
 
     let (stop_tx, stop_rx) = watch::channel(false);
-    let controller = ControllerNode::new(&ctx, identity(CONTROLLER_NODE, &opts.namespace)?, params.controller.clone())?;
+    let controller = ControllerNode::new(
+        &ctx,
+        identity(CONTROLLER_NODE, &opts.namespace)?,
+        params.controller.clone(),
+    )?;
     // In lockstep nothing may be lost: wait until the monitor hears the controller's state topic.
     if lockstep {
         tokio::time::timeout(Duration::from_secs(10), state_sub.wait_for_publisher(&mon))
@@ -117,7 +141,11 @@ pub async fn launch(opts: &LaunchOptions, params: ScenarioParams, mut stop: watc
             .context("the launch monitor did not discover the controller within 10 s")?;
     }
     let ctrl_task = tokio::spawn(controller.run(stop_rx.clone()));
-    let plant = PlantNode::new(&ctx, identity(PLANT_NODE, &opts.namespace)?, params.plant.clone())?;
+    let plant = PlantNode::new(
+        &ctx,
+        identity(PLANT_NODE, &opts.namespace)?,
+        params.plant.clone(),
+    )?;
     let plant_task = tokio::spawn(plant.run(stop_rx.clone(), Some(opts.duration)));
     tokio::pin!(plant_task);
 
@@ -197,18 +225,18 @@ pub async fn launch(opts: &LaunchOptions, params: ScenarioParams, mut stop: watc
     }
     samples.sort_by(|a, b| a.t.total_cmp(&b.t));
     samples.dedup_by(|a, b| a.t == b.t);
-    let metrics = metrics::compute(
-        &samples,
-        None,
-        scenario.plant.initial.q,
-        scenario.controller.q_d,
-        scenario.controller.radius,
-        scenario.events.events.iter().map(|e| e.start).reduce(f64::min),
-        |t| scenario.events.active(t),
-    );
+    let metrics = scenario.metrics(&samples, None);
     drop(state_sub);
     drop(mode_sub);
     drop(mon);
     let transitions = fjr_core::sim::transitions(&samples);
-    Ok(LaunchResult { samples, transitions, mode_topic: modes, metrics, plant, controller, scenario })
+    Ok(LaunchResult {
+        samples,
+        transitions,
+        mode_topic: modes,
+        metrics,
+        plant,
+        controller,
+        scenario,
+    })
 }

@@ -12,7 +12,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "fjr", version, about = "Flexible joint robot: unified vibration suppression and compliance control")]
+#[command(
+    name = "fjr",
+    version,
+    about = "Flexible joint robot: unified vibration suppression and compliance control"
+)]
 struct Cli {
     /// Without a subcommand: `launch` with its defaults (the paper's scenario in real time).
     #[command(subcommand)]
@@ -22,7 +26,11 @@ struct Cli {
 #[derive(clap::Args, Clone)]
 struct ParamArgs {
     /// ROS 2 params file (repeatable; later files override earlier ones).
-    #[arg(long = "params-file", value_name = "FILE", default_value = "config/paper.yaml")]
+    #[arg(
+        long = "params-file",
+        value_name = "FILE",
+        default_value = "config/paper.yaml"
+    )]
     params_file: Vec<PathBuf>,
     /// Parameter override `NODE:NAME:=VALUE` (NODE = plant | controller | all); beats every file.
     #[arg(short = 'p', long = "param", value_name = "NODE:NAME:=VALUE")]
@@ -86,12 +94,19 @@ fn main() -> ExitCode {
     }
 }
 
+/// `(name, raw value)` overrides of one node.
+type Overrides = Vec<(String, String)>;
+
 /// Splits `-p NODE:NAME:=VALUE` overrides into (plant, controller) lists.
-fn split_overrides(args: &ParamArgs) -> std::result::Result<(Vec<(String, String)>, Vec<(String, String)>), String> {
+fn split_overrides(args: &ParamArgs) -> std::result::Result<(Overrides, Overrides), String> {
     let (mut plant, mut ctrl) = (Vec::new(), Vec::new());
     for p in &args.param {
-        let (node, rest) = p.split_once(':').ok_or_else(|| format!("-p {p}: expected NODE:NAME:=VALUE"))?;
-        let (name, value) = rest.split_once(":=").ok_or_else(|| format!("-p {p}: expected NODE:NAME:=VALUE"))?;
+        let (node, rest) = p
+            .split_once(':')
+            .ok_or_else(|| format!("-p {p}: expected NODE:NAME:=VALUE"))?;
+        let (name, value) = rest
+            .split_once(":=")
+            .ok_or_else(|| format!("-p {p}: expected NODE:NAME:=VALUE"))?;
         let ov = (name.to_string(), value.to_string());
         match node {
             "plant" => plant.push(ov),
@@ -100,7 +115,11 @@ fn split_overrides(args: &ParamArgs) -> std::result::Result<(Vec<(String, String
                 plant.push(ov.clone());
                 ctrl.push(ov);
             }
-            other => return Err(format!("-p {p}: unknown node '{other}' (plant, controller or all)")),
+            other => {
+                return Err(format!(
+                    "-p {p}: unknown node '{other}' (plant, controller or all)"
+                ))
+            }
         }
     }
     Ok((plant, ctrl))
@@ -116,56 +135,94 @@ fn resolve(args: &ParamArgs) -> std::result::Result<ScenarioParams, String> {
     ScenarioParams::resolve_each(&plant_src, &ctrl_src, "/").map_err(|e| e.to_string())
 }
 
+/// Prints a configuration error and gives the bad-config exit code.
+fn bad_config(e: impl std::fmt::Display) -> Result<ExitCode> {
+    eprintln!("error: {e}");
+    Ok(ExitCode::from(EXIT_BAD_CONFIG))
+}
+
+fn check_duration(duration: f64) -> std::result::Result<(), String> {
+    if duration.is_finite() && duration > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("--duration {duration}: must be finite and > 0"))
+    }
+}
+
 fn run(cli: Cli) -> Result<ExitCode> {
     let cmd = cli.cmd.unwrap_or(Cmd::Launch {
-        params: ParamArgs { params_file: vec![PathBuf::from("config/paper.yaml")], param: Vec::new() },
+        params: ParamArgs {
+            params_file: vec![PathBuf::from("config/paper.yaml")],
+            param: Vec::new(),
+        },
         lockstep: false,
         duration: 12.0,
         namespace: "/".into(),
     });
     match cmd {
-        Cmd::Launch { params, lockstep, duration, namespace } => launch(params, lockstep, duration, namespace),
-        Cmd::Sim { params, duration, csv, plot, metrics_json } => {
-            let p = match resolve(&params) {
+        Cmd::Launch {
+            params,
+            lockstep,
+            duration,
+            namespace,
+        } => launch(params, lockstep, duration, namespace),
+        Cmd::Sim {
+            params,
+            duration,
+            csv,
+            plot,
+            metrics_json,
+        } => {
+            let p = match resolve(&params).and_then(|p| check_duration(duration).map(|_| p)) {
                 Ok(p) => p,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return Ok(ExitCode::from(EXIT_BAD_CONFIG));
-                }
+                Err(e) => return bad_config(e),
             };
-            if !(duration.is_finite() && duration > 0.0) {
-                eprintln!("error: --duration {duration}: must be finite and > 0");
-                return Ok(ExitCode::from(EXIT_BAD_CONFIG));
-            }
             let sc = Scenario::from_params(&p, duration).map_err(|e| anyhow::anyhow!("{e}"))?;
             let (samples, div) = sim::run_collect(&sc);
-            let m = fjr_core::metrics::compute(
-                &samples,
-                div.as_ref(),
-                sc.plant.initial.q,
-                sc.controller.q_d,
-                sc.controller.radius,
-                sc.events.events.iter().map(|e| e.start).reduce(f64::min),
-                |t| sc.events.active(t),
-            );
+            let m = sc.metrics(&samples, div.as_ref());
             if let Some(path) = &csv {
-                write_csv(path, &samples, &sc).with_context(|| format!("writing {}", path.display()))?;
+                write_csv(path, &samples, &sc)
+                    .with_context(|| format!("writing {}", path.display()))?;
             }
             if let Some(path) = &metrics_json {
-                std::fs::write(path, serde_json::to_string_pretty(&m)?).with_context(|| format!("writing {}", path.display()))?;
+                std::fs::write(path, serde_json::to_string_pretty(&m)?)
+                    .with_context(|| format!("writing {}", path.display()))?;
             }
             if let Some(path) = &plot {
-                let files: Vec<String> = params.params_file.iter().map(|f| f.display().to_string()).collect();
-                let title = format!("fjr sim {} ({}, {} s)", files.join(" + "), sc.controller.law.as_str(), duration);
-                plot::plot_run(path, &title, &samples, [sc.controller.q_d.x, sc.controller.q_d.y], sc.controller.radius)?;
+                let files: Vec<String> = params
+                    .params_file
+                    .iter()
+                    .map(|f| f.display().to_string())
+                    .collect();
+                let title = format!(
+                    "fjr sim {} ({}, {} s)",
+                    files.join(" + "),
+                    sc.controller.law.as_str(),
+                    duration
+                );
+                plot::plot_run(
+                    path,
+                    &title,
+                    &samples,
+                    [sc.controller.q_d.x, sc.controller.q_d.y],
+                    sc.controller.radius,
+                )?;
             }
-            println!("fjr sim: {} periods of {} s, law {}", samples.len(), sc.controller.dt, sc.controller.law.as_str());
+            println!(
+                "fjr sim: {} periods of {} s, law {}",
+                samples.len(),
+                sc.controller.dt,
+                sc.controller.law.as_str()
+            );
             for (t, mode) in sim::transitions(&samples) {
                 println!("  t = {t:8.4} s  mode -> {}", mode.as_str());
             }
             print!("{}", m.table());
             if let Some(d) = div {
-                eprintln!("error: the run diverged at t = {:.4} s: {} (stopped)", d.t, d.reason);
+                eprintln!(
+                    "error: the run diverged at t = {:.4} s: {} (stopped)",
+                    d.t, d.reason
+                );
                 return Ok(ExitCode::from(EXIT_DIVERGED));
             }
             Ok(ExitCode::SUCCESS)
@@ -173,13 +230,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Cmd::CheckGains { params } => {
             let p = match resolve(&params) {
                 Ok(p) => p,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return Ok(ExitCode::from(EXIT_BAD_CONFIG));
-                }
+                Err(e) => return bad_config(e),
             };
             let sc = Scenario::from_params(&p, 1.0).map_err(|e| anyhow::anyhow!("{e}"))?;
-            let conds = fjr_core::gains::check(&sc.controller, &sc.plant.model, &sc.plant.initial.q);
+            let conds =
+                fjr_core::gains::check(&sc.controller, &sc.plant.model, &sc.plant.initial.q);
             print!("{}", fjr_core::gains::report(&conds));
             Ok(ExitCode::SUCCESS)
         }
@@ -192,17 +247,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
 
 fn launch(params: ParamArgs, lockstep: bool, duration: f64, namespace: String) -> Result<ExitCode> {
     use fjr::launch::{self, LaunchOptions};
-    let (plant_overrides, controller_overrides) = match split_overrides(&params) {
-        Ok(o) => o,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Ok(ExitCode::from(EXIT_BAD_CONFIG));
-        }
-    };
-    if !(duration.is_finite() && duration > 0.0) {
-        eprintln!("error: --duration {duration}: must be finite and > 0");
-        return Ok(ExitCode::from(EXIT_BAD_CONFIG));
-    }
+    let (plant_overrides, controller_overrides) =
+        match split_overrides(&params).and_then(|o| check_duration(duration).map(|_| o)) {
+            Ok(o) => o,
+            Err(e) => return bad_config(e),
+        };
     let opts = LaunchOptions {
         params_files: params.params_file.clone(),
         plant_overrides,
@@ -215,20 +264,28 @@ fn launch(params: ParamArgs, lockstep: bool, duration: f64, namespace: String) -
     };
     let p = match launch::resolve(&opts) {
         Ok(p) => p,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Ok(ExitCode::from(EXIT_BAD_CONFIG));
-        }
+        Err(e) => return bad_config(e),
     };
     // The status line reports modes; the nodes' own info lines would repeat them.
     fjr_ros::logging::init(&["warn".to_string()]);
-    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
-    let files: Vec<String> = params.params_file.iter().map(|f| f.display().to_string()).collect();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    let files: Vec<String> = params
+        .params_file
+        .iter()
+        .map(|f| f.display().to_string())
+        .collect();
     println!(
         "fjr launch: {} on {}, {} mode, {duration} s (Ctrl-C stops)",
         p.controller.str("law"),
         files.join(" + "),
-        if lockstep { "lockstep" } else { p.plant.str("clock_mode") }
+        if lockstep {
+            "lockstep"
+        } else {
+            p.plant.str("clock_mode")
+        }
     );
     let started = std::time::Instant::now();
     let result = rt.block_on(async {
@@ -275,9 +332,33 @@ fn write_csv(path: &PathBuf, samples: &[Sample], sc: &Scenario) -> std::io::Resu
         writeln!(
             w,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            s.t, x.q.x, x.q.y, x.dq.x, x.dq.y, x.theta.x, x.theta.y, x.dtheta.x, x.dtheta.y, o.tau.x, o.tau.y,
-            s.f_e.x, s.f_e.y, tr.omega, tr.e_o.x, tr.e_o.y, qd.x, qd.y, tr.beta, tr.omega_raw, tr.theta_d.x,
-            tr.theta_d.y, tr.theta_hat_d.x, tr.theta_hat_d.y, tr.s.x, tr.s.y, o.mode.as_str()
+            s.t,
+            x.q.x,
+            x.q.y,
+            x.dq.x,
+            x.dq.y,
+            x.theta.x,
+            x.theta.y,
+            x.dtheta.x,
+            x.dtheta.y,
+            o.tau.x,
+            o.tau.y,
+            s.f_e.x,
+            s.f_e.y,
+            tr.omega,
+            tr.e_o.x,
+            tr.e_o.y,
+            qd.x,
+            qd.y,
+            tr.beta,
+            tr.omega_raw,
+            tr.theta_d.x,
+            tr.theta_d.y,
+            tr.theta_hat_d.x,
+            tr.theta_hat_d.y,
+            tr.s.x,
+            tr.s.y,
+            o.mode.as_str()
         )?;
     }
     w.flush()
@@ -286,7 +367,10 @@ fn write_csv(path: &PathBuf, samples: &[Sample], sc: &Scenario) -> std::io::Resu
 fn param_reference() -> String {
     use fjr_core::config::{CONTROLLER_NODE, CONTROLLER_PARAMS, PLANT_NODE, PLANT_PARAMS};
     let mut s = String::new();
-    for (node, specs) in [(PLANT_NODE, PLANT_PARAMS), (CONTROLLER_NODE, CONTROLLER_PARAMS)] {
+    for (node, specs) in [
+        (PLANT_NODE, PLANT_PARAMS),
+        (CONTROLLER_NODE, CONTROLLER_PARAMS),
+    ] {
         s.push_str(&format!("#### `{node}`\n\n| name | type | default | rule | unit | runtime | description |\n|---|---|---|---|---|---|---|\n"));
         let defaults = fjr_core::params::ParamSet::defaults(specs);
         for sp in specs {

@@ -16,7 +16,10 @@ const FONT_PATHS: &[&str] = &[
 
 fn register_font() -> Result<()> {
     let path = std::env::var("FJR_PLOT_FONT").ok();
-    let candidates = path.iter().map(String::as_str).chain(FONT_PATHS.iter().copied());
+    let candidates = path
+        .iter()
+        .map(String::as_str)
+        .chain(FONT_PATHS.iter().copied());
     for p in candidates {
         if let Ok(bytes) = std::fs::read(p) {
             // plotters keeps a reference for the life of the process.
@@ -76,19 +79,30 @@ fn panel(
     for (name, color, f) in &series {
         let color = *color;
         chart
-            .draw_series(LineSeries::new(samples.iter().step_by(stride).map(|s| (s.t, f(s))), color.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                samples.iter().step_by(stride).map(|s| (s.t, f(s))),
+                color.stroke_width(2),
+            ))
             .map_err(|e| anyhow!("plot: {e}"))?
             .label(*name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
     }
     for (name, color, f) in &dashed {
         let color = *color;
-        let pts: Vec<(f64, f64)> = samples.iter().step_by(stride).map(|s| (s.t, f(s))).collect();
+        let pts: Vec<(f64, f64)> = samples
+            .iter()
+            .step_by(stride)
+            .map(|s| (s.t, f(s)))
+            .collect();
         chart
             .draw_series(DashedLineSeries::new(pts, 6, 4, color.stroke_width(1)))
             .map_err(|e| anyhow!("plot: {e}"))?
             .label(*name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(1)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(1))
+            });
     }
     chart
         .configure_series_labels()
@@ -102,11 +116,19 @@ fn panel(
 }
 
 /// Draws the four panels of a run into `path` (PNG, 1400×1000).
-pub fn plot_run(path: &Path, title: &str, samples: &[Sample], q_d: [f64; 2], radius: f64) -> Result<()> {
+pub fn plot_run(
+    path: &Path,
+    title: &str,
+    samples: &[Sample],
+    q_d: [f64; 2],
+    radius: f64,
+) -> Result<()> {
     register_font()?;
     let root = BitMapBackend::new(path, (1400, 1000)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
-    let root = root.titled(title, ("sans-serif", 24)).map_err(|e| anyhow!("plot: {e}"))?;
+    let root = root
+        .titled(title, ("sans-serif", 24))
+        .map_err(|e| anyhow!("plot: {e}"))?;
     let areas = root.split_evenly((2, 2));
     let c1 = RGBColor(31, 119, 180);
     let c2 = RGBColor(214, 39, 40);
@@ -116,15 +138,24 @@ pub fn plot_run(path: &Path, title: &str, samples: &[Sample], q_d: [f64; 2], rad
         "(a) link positions q against q_d",
         "rad",
         samples,
-        vec![("q1", c1, Box::new(|s| s.state.q.x)), ("q2", c2, Box::new(|s| s.state.q.y))],
-        vec![("q_d1", c1, Box::new(move |_| q_d[0])), ("q_d2", c2, Box::new(move |_| q_d[1]))],
+        vec![
+            ("q1", c1, Box::new(|s| s.state.q.x)),
+            ("q2", c2, Box::new(|s| s.state.q.y)),
+        ],
+        vec![
+            ("q_d1", c1, Box::new(move |_| q_d[0])),
+            ("q_d2", c2, Box::new(move |_| q_d[1])),
+        ],
     )?;
     panel(
         &areas[1],
         "(b) weight factor ω and force ‖f_e‖ / R",
         "",
         samples,
-        vec![("ω", c3, Box::new(|s| s.out.terms.omega)), ("‖f_e‖/R", c1, Box::new(move |s| s.f_e.norm() / radius))],
+        vec![
+            ("ω", c3, Box::new(|s| s.out.terms.omega)),
+            ("‖f_e‖/R", c1, Box::new(move |s| s.f_e.norm() / radius)),
+        ],
         vec![],
     )?;
     panel(
@@ -132,7 +163,10 @@ pub fn plot_run(path: &Path, title: &str, samples: &[Sample], q_d: [f64; 2], rad
         "(c) motor torque τ",
         "N·m",
         samples,
-        vec![("τ1", c1, Box::new(|s| s.out.tau.x)), ("τ2", c2, Box::new(|s| s.out.tau.y))],
+        vec![
+            ("τ1", c1, Box::new(|s| s.out.tau.x)),
+            ("τ2", c2, Box::new(|s| s.out.tau.y)),
+        ],
         vec![],
     )?;
     panel(
@@ -140,9 +174,13 @@ pub fn plot_run(path: &Path, title: &str, samples: &[Sample], q_d: [f64; 2], rad
         "(d) observer error e_o = θ_d − θ̂_d",
         "rad",
         samples,
-        vec![("e_o1", c1, Box::new(|s| s.out.terms.e_o.x)), ("e_o2", c2, Box::new(|s| s.out.terms.e_o.y))],
+        vec![
+            ("e_o1", c1, Box::new(|s| s.out.terms.e_o.x)),
+            ("e_o2", c2, Box::new(|s| s.out.terms.e_o.y)),
+        ],
         vec![],
     )?;
-    root.present().with_context(|| format!("writing {}", path.display()))?;
+    root.present()
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }

@@ -8,7 +8,11 @@ fn root() -> PathBuf {
 }
 
 fn fjr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fjr")).args(args).current_dir(root()).output().expect("run fjr")
+    Command::new(env!("CARGO_BIN_EXE_fjr"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("run fjr")
 }
 
 fn tmp_yaml(name: &str, text: &str) -> String {
@@ -44,24 +48,52 @@ fn each_invalid_config_class_names_parameter_value_and_rule() {
     ];
     for (name, text, expect) in cases {
         let f = tmp_yaml(&format!("{name}.yaml"), text);
-        let out = fjr(&["sim", "--params-file", "config/paper.yaml", "--params-file", &f, "--duration", "0.01"]);
+        let out = fjr(&[
+            "sim",
+            "--params-file",
+            "config/paper.yaml",
+            "--params-file",
+            &f,
+            "--duration",
+            "0.01",
+        ]);
         assert_config_error(&out, expect);
     }
 }
 
 #[test]
 fn missing_file_and_bad_overrides_are_clear_errors() {
-    assert_config_error(&fjr(&["sim", "--params-file", "no/such.yaml"]), &["no/such.yaml", "cannot read"]);
-    assert_config_error(&fjr(&["sim", "-p", "controller:gains.k_p:=[1.0, -2.0]"]), &["'gains.k_p[1]' = -2.0", "must be finite and > 0"]);
-    assert_config_error(&fjr(&["sim", "-p", "robot:gains.k_p:=1"]), &["unknown node 'robot'"]);
+    assert_config_error(
+        &fjr(&["sim", "--params-file", "no/such.yaml"]),
+        &["no/such.yaml", "cannot read"],
+    );
+    assert_config_error(
+        &fjr(&["sim", "-p", "controller:gains.k_p:=[1.0, -2.0]"]),
+        &["'gains.k_p[1]' = -2.0", "must be finite and > 0"],
+    );
+    assert_config_error(
+        &fjr(&["sim", "-p", "robot:gains.k_p:=1"]),
+        &["unknown node 'robot'"],
+    );
     assert_config_error(&fjr(&["sim", "--duration=-1"]), &["--duration"]);
-    assert_config_error(&fjr(&["check-gains", "-p", "plant:integration.substeps:=0"]), &["'integration.substeps' = 0", "must be an integer >= 1"]);
+    assert_config_error(
+        &fjr(&["check-gains", "-p", "plant:integration.substeps:=0"]),
+        &["'integration.substeps' = 0", "must be an integer >= 1"],
+    );
 }
 
 #[test]
 fn divergence_stops_the_run_with_exit_code_3() {
     let csv = std::env::temp_dir().join(format!("fjr-div-{}.csv", std::process::id()));
-    let out = fjr(&["sim", "--params-file", "config/paper.yaml", "--params-file", "config/scenarios/paper_literal.yaml", "--csv", csv.to_str().unwrap()]);
+    let out = fjr(&[
+        "sim",
+        "--params-file",
+        "config/paper.yaml",
+        "--params-file",
+        "config/scenarios/paper_literal.yaml",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{err}");
     assert!(err.contains("diverged at t ="), "{err}");
@@ -76,21 +108,40 @@ fn sim_writes_csv_metrics_and_plot() {
     std::fs::create_dir_all(&dir).unwrap();
     let (csv, json, png) = (dir.join("run.csv"), dir.join("m.json"), dir.join("run.png"));
     let out = fjr(&[
-        "sim", "--params-file", "config/paper.yaml", "--duration", "9", "--csv", csv.to_str().unwrap(),
-        "--metrics-json", json.to_str().unwrap(), "--plot", png.to_str().unwrap(),
+        "sim",
+        "--params-file",
+        "config/paper.yaml",
+        "--duration",
+        "9",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--metrics-json",
+        json.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(&csv).unwrap();
     let header = text.lines().next().unwrap();
-    assert!(header.starts_with("t,q1,q2,dq1,dq2,theta1,theta2,dtheta1,dtheta2,tau1,tau2,fx,fy,omega,e_o1,e_o2"));
+    assert!(header.starts_with(
+        "t,q1,q2,dq1,dq2,theta1,theta2,dtheta1,dtheta2,tau1,tau2,fx,fy,omega,e_o1,e_o2"
+    ));
     assert_eq!(text.lines().count(), 9001);
-    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert!(m["omega_first_below_half"].as_f64().unwrap() > 7.0);
     assert!(m["diverged"].is_null());
     let png = std::fs::read(&png).unwrap();
     assert_eq!(&png[1..4], b"PNG");
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("mode -> compliance") && stdout.contains("settling time"), "{stdout}");
+    assert!(
+        stdout.contains("mode -> compliance") && stdout.contains("settling time"),
+        "{stdout}"
+    );
 }
 
 #[test]
@@ -98,7 +149,12 @@ fn check_gains_reports_the_papers_failures_honestly() {
     let out = fjr(&["check-gains"]);
     assert!(out.status.success());
     let s = String::from_utf8_lossy(&out.stdout);
-    assert!(s.contains("FAIL Eq.(47) at ω = 1") && s.contains("FAIL Eq.(57) line 1") && s.contains("PASS Eq.(57) line 2"), "{s}");
+    assert!(
+        s.contains("FAIL Eq.(47) at ω = 1")
+            && s.contains("FAIL Eq.(57) line 1")
+            && s.contains("PASS Eq.(57) line 2"),
+        "{s}"
+    );
 }
 
 #[test]
@@ -109,6 +165,9 @@ fn readme_parameter_reference_is_current() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let reference = String::from_utf8_lossy(&out.stdout);
     for line in reference.lines().filter(|l| l.starts_with("| `")) {
-        assert!(readme.contains(line), "README.md is missing or has an outdated row:\n{line}\n(regenerate with `fjr params`)");
+        assert!(
+            readme.contains(line),
+            "README.md is missing or has an outdated row:\n{line}\n(regenerate with `fjr params`)"
+        );
     }
 }

@@ -18,17 +18,31 @@ use tokio::sync::watch;
 fn config(overlays: &[&str]) -> Vec<PathBuf> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let mut v = vec![root.join("config/paper.yaml")];
-    v.extend(overlays.iter().map(|o| root.join("config/scenarios").join(format!("{o}.yaml"))));
+    v.extend(
+        overlays
+            .iter()
+            .map(|o| root.join("config/scenarios").join(format!("{o}.yaml"))),
+    );
     v
 }
 
 fn opts(overlays: &[&str], duration: f64, domain: u16) -> LaunchOptions {
-    LaunchOptions { params_files: config(overlays), lockstep: true, duration, domain: Some(domain), ..Default::default() }
+    LaunchOptions {
+        params_files: config(overlays),
+        lockstep: true,
+        duration,
+        domain: Some(domain),
+        ..Default::default()
+    }
 }
 
 fn run(o: &LaunchOptions) -> LaunchResult {
     let p = resolve(o).unwrap();
-    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
     let (_tx, rx) = watch::channel(false);
     rt.block_on(launch(o, p, rx)).unwrap()
 }
@@ -41,7 +55,14 @@ fn lockstep_regulation_converges_to_q_d() {
     let r = run(&opts(&["regulation"], 6.0, 61));
     assert_eq!(r.samples.len(), 6001, "every state answered and observed");
     assert!(r.metrics.final_error_norm < 1e-3, "{}", r.metrics.table());
-    assert!(r.metrics.settling_time.iter().all(|t| t.is_some_and(|t| t < 4.0)), "{}", r.metrics.table());
+    assert!(
+        r.metrics
+            .settling_time
+            .iter()
+            .all(|t| t.is_some_and(|t| t < 4.0)),
+        "{}",
+        r.metrics.table()
+    );
     assert_eq!(r.mode_topic, vec![Mode::VibrationSuppression]);
     assert_eq!(r.plant.counters.rejected_commands, 0);
 }
@@ -54,19 +75,63 @@ fn lockstep_force_event_switches_to_compliance_and_back() {
     let r = run(&opts(&[], 11.0, 62));
     let m = &r.metrics;
     let exceed = m.force_first_exceeds_radius.unwrap();
-    let comp = r.transitions.iter().find(|(_, m)| *m == Mode::Compliance).expect("never compliant").0;
-    assert!(comp >= exceed && comp - exceed <= 0.1, "compliance at {comp}, |f| > R at {exceed}");
+    let comp = r
+        .transitions
+        .iter()
+        .find(|(_, m)| *m == Mode::Compliance)
+        .expect("never compliant")
+        .0;
+    assert!(
+        comp >= exceed && comp - exceed <= 0.1,
+        "compliance at {comp}, |f| > R at {exceed}"
+    );
     let inside = m.force_last_back_inside.unwrap();
-    let back = r.transitions.iter().rev().find(|(_, m)| *m == Mode::VibrationSuppression).unwrap().0;
-    assert!(back > inside && back - inside <= 0.2, "back at {back}, force inside at {inside}");
+    let back = r
+        .transitions
+        .iter()
+        .rev()
+        .find(|(_, m)| *m == Mode::VibrationSuppression)
+        .unwrap()
+        .0;
+    assert!(
+        back > inside && back - inside <= 0.2,
+        "back at {back}, force inside at {inside}"
+    );
     // The mode topic told the same story.
-    let seq: Vec<Mode> = r.mode_topic.iter().copied().filter(|m| *m != Mode::Transition).collect();
-    assert_eq!(seq, vec![Mode::VibrationSuppression, Mode::Compliance, Mode::VibrationSuppression]);
+    let seq: Vec<Mode> = r
+        .mode_topic
+        .iter()
+        .copied()
+        .filter(|m| *m != Mode::Transition)
+        .collect();
+    assert_eq!(
+        seq,
+        vec![
+            Mode::VibrationSuppression,
+            Mode::Compliance,
+            Mode::VibrationSuppression
+        ]
+    );
     // Pushed away, then returning towards q_d.
-    let err = |t: f64| r.samples.iter().find(|s| s.t >= t).map(|s| (s.state.q - r.scenario.controller.q_d).norm()).unwrap();
+    let err = |t: f64| {
+        r.samples
+            .iter()
+            .find(|s| s.t >= t)
+            .map(|s| (s.state.q - r.scenario.controller.q_d).norm())
+            .unwrap()
+    };
     assert!(m.max_excursion_during_events.unwrap() > 0.2);
-    let peak_after = r.samples.iter().filter(|s| s.t > 8.5).map(|s| (s.state.q - r.scenario.controller.q_d).norm()).fold(0.0, f64::max);
-    assert!(err(11.0) < 0.5 * peak_after, "error {} at the end vs peak {peak_after} after the event", err(11.0));
+    let peak_after = r
+        .samples
+        .iter()
+        .filter(|s| s.t > 8.5)
+        .map(|s| (s.state.q - r.scenario.controller.q_d).norm())
+        .fold(0.0, f64::max);
+    assert!(
+        err(11.0) < 0.5 * peak_after,
+        "error {} at the end vs peak {peak_after} after the event",
+        err(11.0)
+    );
 }
 
 #[test]
@@ -82,7 +147,9 @@ fn lockstep_over_dds_matches_the_offline_simulator() {
     let mut max_dq = 0.0f64;
     for (a, b) in offline.iter().zip(&r.samples) {
         assert_eq!(a.t, b.t, "the same sample times");
-        max_dq = max_dq.max((a.state.q - b.state.q).amax()).max((a.state.theta - b.state.theta).amax());
+        max_dq = max_dq
+            .max((a.state.q - b.state.q).amax())
+            .max((a.state.theta - b.state.theta).amax());
         assert_eq!(a.out.mode, b.out.mode, "mode at t = {}", a.t);
     }
     assert!(max_dq < 1e-9, "max |Δq|, |Δθ| = {max_dq:e}");
@@ -95,24 +162,38 @@ fn wrench_injected_by_a_third_node_causes_the_transition() {
     }
     let o = opts(&["regulation"], 8.0, 64);
     let p = resolve(&o).unwrap();
-    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
     let r = rt.block_on(async {
         // A third node, like a user's script: it follows /clock and pushes the tip with 3 N from
         // t = 4 s to 5 s of simulated time.
         let ctx = fjr_ros::context::create_context_in_domain(64).unwrap();
         let id = NodeIdentity::from_args(&RosArgs::default(), "pusher", "/").unwrap();
-        let mut node = ctx.new_node(id.node_name().unwrap(), ros2_client::NodeOptions::new().enable_rosout(false)).unwrap();
+        let mut node = ctx
+            .new_node(
+                id.node_name().unwrap(),
+                ros2_client::NodeOptions::new().enable_rosout(false),
+            )
+            .unwrap();
         let clock = topics::subscription::<Clock>(&mut node, &id, "/clock", &clock_qos()).unwrap();
-        let push = topics::publisher::<WrenchStamped>(&mut node, &id, "fjr/wrench_cmd", &state_qos()).unwrap();
+        let push =
+            topics::publisher::<WrenchStamped>(&mut node, &id, "fjr/wrench_cmd", &state_qos())
+                .unwrap();
         let (_tx, rx) = watch::channel(false);
         let pusher = tokio::spawn(async move {
             let mut last_sent = -1.0;
             let mut sent = 0u32;
             loop {
-                let Ok((c, _)) = clock.async_take().await else { continue };
+                let Ok((c, _)) = clock.async_take().await else {
+                    continue;
+                };
                 let t = c.clock.as_secs_f64();
                 if (4.0..5.0).contains(&t) && t - last_sent >= 0.01 {
-                    push.publish(wrench_stamped(Time::ZERO, "", &Vector2::new(0.0, -3.0))).unwrap();
+                    push.publish(wrench_stamped(Time::ZERO, "", &Vector2::new(0.0, -3.0)))
+                        .unwrap();
                     last_sent = t;
                     sent += 1;
                 }
@@ -129,10 +210,24 @@ fn wrench_injected_by_a_third_node_causes_the_transition() {
     let (r, sent) = r;
     assert!(sent > 50, "the pusher sent {sent} wrenches");
     assert!(r.plant.counters.wrenches > 50, "{:?}", r.plant.counters);
-    let comp = r.transitions.iter().find(|(_, m)| *m == Mode::Compliance).expect("never compliant").0;
+    let comp = r
+        .transitions
+        .iter()
+        .find(|(_, m)| *m == Mode::Compliance)
+        .expect("never compliant")
+        .0;
     assert!((4.0..4.2).contains(&comp), "compliance at {comp}");
-    let back = r.transitions.iter().rev().find(|(_, m)| *m == Mode::VibrationSuppression).unwrap().0;
-    assert!(back > 5.0 && back < 6.0, "back to vibration suppression at {back}");
+    let back = r
+        .transitions
+        .iter()
+        .rev()
+        .find(|(_, m)| *m == Mode::VibrationSuppression)
+        .unwrap()
+        .0;
+    assert!(
+        back > 5.0 && back < 6.0,
+        "back to vibration suppression at {back}"
+    );
     // The measured force seen by the controller is the injected one.
     let s = r.samples.iter().find(|s| s.t >= 4.5).unwrap();
     assert_eq!(s.f_e, Vector2::new(0.0, -3.0));
@@ -148,13 +243,22 @@ fn plant_with_use_sim_time_follows_an_external_clock() {
     o.lockstep = false;
     o.plant_overrides = vec![("use_sim_time".into(), "true".into())];
     let p = resolve(&o).unwrap();
-    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
     let (r, published) = rt.block_on(async {
         // An external clock (as Gazebo or `ros2 bag play --clock` would be) starting at 100 s and
         // advancing in 10 ms ticks.
         let ctx = fjr_ros::context::create_context_in_domain(65).unwrap();
         let id = NodeIdentity::from_args(&RosArgs::default(), "external_clock", "/").unwrap();
-        let mut node = ctx.new_node(id.node_name().unwrap(), ros2_client::NodeOptions::new().enable_rosout(false)).unwrap();
+        let mut node = ctx
+            .new_node(
+                id.node_name().unwrap(),
+                ros2_client::NodeOptions::new().enable_rosout(false),
+            )
+            .unwrap();
         let clock = fjr_ros::sim_clock::ClockPublisher::new(&mut node, &id).unwrap();
         let (stop_tx, mut stop_rx) = watch::channel(false);
         let ticker = tokio::spawn(async move {
@@ -165,7 +269,9 @@ fn plant_with_use_sim_time_follows_an_external_clock() {
                     _ = iv.tick() => {}
                     _ = stop_rx.changed() => return k,
                 }
-                clock.publish(Time::from_nanos(100_000_000_000 + k * 10_000_000)).unwrap();
+                clock
+                    .publish(Time::from_nanos(100_000_000_000 + k * 10_000_000))
+                    .unwrap();
                 k += 1;
             }
         });
@@ -176,12 +282,20 @@ fn plant_with_use_sim_time_follows_an_external_clock() {
         drop(node);
         (r, k)
     });
-    assert!((r.plant.t - 2.0).abs() < 1e-9, "the plant reached t = {}", r.plant.t);
+    assert!(
+        (r.plant.t - 2.0).abs() < 1e-9,
+        "the plant reached t = {}",
+        r.plant.t
+    );
     assert!(published > 200, "{published} clock ticks");
     // Every observed state carries an external clock time: 100 s + a multiple of 10 ms.
     assert!(r.samples.len() > 100);
     for s in &r.samples {
         let ticks = s.t / 0.01;
-        assert!((ticks - ticks.round()).abs() < 1e-6, "stamp offset {} is not on the external clock's 10 ms grid", s.t);
+        assert!(
+            (ticks - ticks.round()).abs() < 1e-6,
+            "stamp offset {} is not on the external clock's 10 ms grid",
+            s.t
+        );
     }
 }

@@ -141,18 +141,33 @@ impl ControllerLogic {
             Part::Motor(th, dth) => e.motor = Some((th, dth)),
             Part::Wrench(f) => e.wrench = Some(f),
         }
-        let Partial { link: Some((q, dq)), motor: Some((theta, dtheta)), wrench: Some(f_e) } = *e else {
+        let Partial {
+            link: Some((q, dq)),
+            motor: Some((theta, dtheta)),
+            wrench: Some(f_e),
+        } = *e
+        else {
             while self.pending.len() > PENDING {
                 self.pending.pop_first();
             }
             return None;
         };
         self.pending.remove(&stamp);
-        let m = Measurement { q, dq, theta, dtheta, f_e };
+        let m = Measurement {
+            q,
+            dq,
+            theta,
+            dtheta,
+            f_e,
+        };
         if let Some(last) = self.last.filter(|l| l.stamp == stamp && l.measurement == m) {
             // The plant published the same state again: repeat the same command.
             self.counters.repeated += 1;
-            return (!self.stale).then_some(Answer { mode_changed: None, repeated: true, ..last });
+            return (!self.stale).then_some(Answer {
+                mode_changed: None,
+                repeated: true,
+                ..last
+            });
         }
         if self.stale {
             // The stream is back: restart the observer and filters from this state, keep the
@@ -169,7 +184,13 @@ impl ControllerLogic {
         }
         let mode_changed = (self.mode != Some(output.mode)).then_some(output.mode);
         self.mode = Some(output.mode);
-        let a = Answer { stamp, measurement: m, output, mode_changed, repeated: false };
+        let a = Answer {
+            stamp,
+            measurement: m,
+            output,
+            mode_changed,
+            repeated: false,
+        };
         self.last = Some(a);
         Some(a)
     }
@@ -195,7 +216,9 @@ mod tests {
     fn parts(l: &mut ControllerLogic, stamp: Stamp, f: Vector2<f64>, now: f64) -> Option<Answer> {
         let z = Vector2::zeros();
         assert!(l.input(stamp, Part::Wrench(f), now).is_none());
-        assert!(l.input(stamp, Part::Link(Vector2::new(0.1, 0.0), z), now).is_none());
+        assert!(l
+            .input(stamp, Part::Link(Vector2::new(0.1, 0.0), z), now)
+            .is_none());
         l.input(stamp, Part::Motor(Vector2::new(0.25, 0.03), z), now)
     }
 

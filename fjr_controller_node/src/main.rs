@@ -4,10 +4,18 @@ use fjr_controller_node::node::{resolve_params, ControllerNode};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    fjr_ros::cli::run_node_main(fjr_core::config::CONTROLLER_NODE, resolve_params, |ctx, id, params, stop| async move {
-        let node = ControllerNode::new(&ctx, id, params)?;
-        let s = node.run(stop).await?;
-        log::info!("stopped after answering {} states ({} rejected messages)", s.counters.answered, s.counters.rejected);
-        Ok(())
-    })
+    fjr_ros::cli::run_node_main(
+        fjr_core::config::CONTROLLER_NODE,
+        resolve_params,
+        |ctx, id, params, stop| async move {
+            let node = ControllerNode::new(&ctx, id, params)?;
+            let s = node.run(stop).await?;
+            log::info!(
+                "stopped after answering {} states ({} rejected messages)",
+                s.counters.answered,
+                s.counters.rejected
+            );
+            Ok(())
+        },
+    )
 }

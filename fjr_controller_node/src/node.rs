@@ -5,7 +5,10 @@ use anyhow::{Context as _, Result};
 use fjr_core::config::{controller_config, CONTROLLER_NODE, CONTROLLER_PARAMS, PLANT_PARAMS};
 use fjr_core::params::{ParamError, ParamSet};
 use fjr_msgs::convert::{controller_state, joint_state_pv, torque_command, wrench_force};
-use fjr_msgs::{DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, JointState, KeyValue, StringMsg, Time, WrenchStamped};
+use fjr_msgs::{
+    DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, JointState, KeyValue, StringMsg,
+    Time, WrenchStamped,
+};
 use fjr_ros::context::{latched_qos, state_qos};
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
@@ -24,10 +27,11 @@ fn check(p: &ParamSet) -> Result<(), ParamError> {
 }
 
 /// Resolves the controller's parameters from its command line (params files, then `-p`).
-pub fn resolve_params(args: &fjr_ros::ros_args::RosArgs, id: &NodeIdentity) -> Result<ParamSet, ParamError> {
-    let p = node_params::resolve_from_args(args, CONTROLLER_PARAMS, &id.fully_qualified_name(), &[PLANT_PARAMS])?;
-    check(&p)?;
-    Ok(p)
+pub fn resolve_params(
+    args: &fjr_ros::ros_args::RosArgs,
+    id: &NodeIdentity,
+) -> Result<ParamSet, ParamError> {
+    node_params::resolve_checked(args, id, CONTROLLER_PARAMS, &[PLANT_PARAMS], check)
 }
 
 /// What a finished run reports.
@@ -53,6 +57,8 @@ pub struct ControllerNode {
     live: LiveParams,
     param_rx: mpsc::Receiver<String>,
     diag_period: f64,
+    sim_time: bool,
+    last_stamp: Time,
     failed_publishes: u64,
     latency_sum: f64,
     latency_max: f64,
@@ -64,9 +70,14 @@ impl ControllerNode {
     pub fn new(ctx: &Context, id: NodeIdentity, params: ParamSet) -> Result<Self> {
         let logic = ControllerLogic::new(&params).map_err(|e| anyhow::anyhow!("{e}"))?;
         let diag_period = params.f64("diagnostics_period");
-        let ros2_control = params.bool("ros2_control.enabled").then(|| params.str("ros2_control.topic").to_string());
+        let sim_time = params.str("clock_mode") == "lockstep" || params.bool("use_sim_time");
+        let ros2_control = params
+            .bool("ros2_control.enabled")
+            .then(|| params.str("ros2_control.topic").to_string());
         let (opts, live, param_rx) = node_params::declare(params, check)?;
-        let mut node = ctx.new_node(id.node_name()?, opts.enable_rosout(true)).context("creating the controller node")?;
+        let mut node = ctx
+            .new_node(id.node_name()?, opts.enable_rosout(true))
+            .context("creating the controller node")?;
         let q = state_qos();
         let cmd_pub = topics::publisher(&mut node, &id, "fjr/torque_cmd", &q)?;
         let mode_pub = topics::publisher(&mut node, &id, "fjr/controller/mode", &latched_qos())?;
@@ -94,6 +105,8 @@ impl ControllerNode {
             live,
             param_rx,
             diag_period,
+            sim_time,
+            last_stamp: Time::ZERO,
             failed_publishes: 0,
             latency_sum: 0.0,
             latency_max: 0.0,
@@ -154,46 +167,88 @@ impl ControllerNode {
                 }
             }
         }
-        let summary = ControllerSummary { counters: self.logic.counters() };
+        let summary = ControllerSummary {
+            counters: self.logic.counters(),
+        };
         fjr_ros::shutdown_node(self, spin).await;
         Ok(summary)
     }
 
     fn rejected(&mut self, topic: &str, e: &str) {
         self.logic.reject();
-        log_rejected(&format!("message on {topic}"), &e, self.logic.counters().rejected);
+        log_rejected(
+            &format!("message on {topic}"),
+            &e,
+            self.logic.counters().rejected,
+        );
     }
 
     fn apply_params(&mut self) {
         while let Ok(name) = self.param_rx.try_recv() {
             let p = self.live.snapshot();
             match self.logic.retune(&p) {
-                Ok(()) => log::info!("{}: parameter '{name}' set to {}", self.id.fully_qualified_name(), p.get(&name)),
-                Err(e) => log::error!("{}: parameter '{name}' accepted but not applied: {e}", self.id.fully_qualified_name()),
+                Ok(()) => log::info!(
+                    "{}: parameter '{name}' set to {}",
+                    self.id.fully_qualified_name(),
+                    p.get(&name)
+                ),
+                Err(e) => log::error!(
+                    "{}: parameter '{name}' accepted but not applied: {e}",
+                    self.id.fully_qualified_name()
+                ),
             }
         }
     }
 
     fn feed(&mut self, stamp: Time, part: Part, t_received: f64) {
         let was_stale = self.logic.is_stale();
-        let Some(a) = self.logic.input(stamp.as_nanos() as Stamp, part, t_received) else { return };
+        let Some(a) = self
+            .logic
+            .input(stamp.as_nanos() as Stamp, part, t_received)
+        else {
+            return;
+        };
         if was_stale && !self.logic.is_stale() {
-            log::info!("{}: states resumed: commanding again (observer restarted)", self.id.fully_qualified_name());
+            log::info!(
+                "{}: states resumed: commanding again (observer restarted)",
+                self.id.fully_qualified_name()
+            );
         }
         self.answer(stamp, &a);
     }
 
     fn answer(&mut self, stamp: Time, a: &Answer) {
         let started = Instant::now();
-        let mut ok = self.cmd_pub.publish(torque_command(stamp, &a.output.tau)).is_ok();
+        self.last_stamp = stamp;
+        let mut ok = self
+            .cmd_pub
+            .publish(torque_command(stamp, &a.output.tau))
+            .is_ok();
         if !a.repeated {
             if let Some(p) = &self.ros2_control_pub {
-                ok &= p.publish(Float64MultiArray { data: a.output.tau.as_slice().to_vec(), ..Default::default() }).is_ok();
+                ok &= p
+                    .publish(Float64MultiArray {
+                        data: a.output.tau.as_slice().to_vec(),
+                        ..Default::default()
+                    })
+                    .is_ok();
             }
-            ok &= self.state_pub.publish(controller_state(stamp, &a.measurement, &a.output)).is_ok();
+            ok &= self
+                .state_pub
+                .publish(controller_state(stamp, &a.measurement, &a.output))
+                .is_ok();
             if let Some(mode) = a.mode_changed {
-                ok &= self.mode_pub.publish(StringMsg::from(mode.as_str())).is_ok();
-                log::info!("{}: mode -> {} (ω = {:.3}, t = {:.3} s)", self.id.fully_qualified_name(), mode.as_str(), a.output.terms.omega, stamp.as_secs_f64());
+                ok &= self
+                    .mode_pub
+                    .publish(StringMsg::from(mode.as_str()))
+                    .is_ok();
+                log::info!(
+                    "{}: mode -> {} (ω = {:.3}, t = {:.3} s)",
+                    self.id.fully_qualified_name(),
+                    mode.as_str(),
+                    a.output.terms.omega,
+                    stamp.as_secs_f64()
+                );
             }
         }
         if !ok {
@@ -220,9 +275,16 @@ impl ControllerNode {
         } else if c.answered == 0 {
             "waiting for the first state".to_string()
         } else {
-            format!("answering, mode {}", self.logic.mode().map_or("-", |m| m.as_str()))
+            format!(
+                "answering, mode {}",
+                self.logic.mode().map_or("-", |m| m.as_str())
+            )
         };
-        let mean = if self.latency_n > 0 { self.latency_sum / self.latency_n as f64 } else { 0.0 };
+        let mean = if self.latency_n > 0 {
+            self.latency_sum / self.latency_n as f64
+        } else {
+            0.0
+        };
         let st = self.logic.controller().state();
         let status = DiagnosticStatus {
             level,
@@ -241,11 +303,26 @@ impl ControllerNode {
                 KeyValue::new("stale_events", c.stale_events),
                 KeyValue::new("failed_publishes", self.failed_publishes),
                 KeyValue::new("mean_publish_time_us", format!("{:.1}", mean * 1e6)),
-                KeyValue::new("max_publish_time_us", format!("{:.1}", self.latency_max * 1e6)),
+                KeyValue::new(
+                    "max_publish_time_us",
+                    format!("{:.1}", self.latency_max * 1e6),
+                ),
             ],
         };
         self.latency_max = 0.0;
-        let msg = DiagnosticArray { header: Header { stamp: Time::now(), frame_id: String::new() }, status: vec![status] };
+        // On simulated time, stamp with it (the time of the last state answered), as every topic.
+        let stamp = if self.sim_time {
+            self.last_stamp
+        } else {
+            Time::now()
+        };
+        let msg = DiagnosticArray {
+            header: Header {
+                stamp,
+                frame_id: String::new(),
+            },
+            status: vec![status],
+        };
         if self.diag_pub.publish(msg).is_err() {
             self.failed_publishes += 1;
         }

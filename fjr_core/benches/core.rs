@@ -24,7 +24,13 @@ fn benches(c: &mut Criterion) {
     let (samples, _) = sim::run_collect(&sc);
     let meas: Vec<Measurement> = samples
         .iter()
-        .map(|s| Measurement { q: s.state.q, dq: s.state.dq, theta: s.state.theta, dtheta: s.state.dtheta, f_e: s.f_e })
+        .map(|s| Measurement {
+            q: s.state.q,
+            dq: s.state.dq,
+            theta: s.state.theta,
+            dtheta: s.state.dtheta,
+            f_e: s.f_e,
+        })
         .collect();
     let mut ctrl = Controller::new(sc.controller.clone());
     let mut k = 0usize;

@@ -8,7 +8,9 @@
 use crate::controller::{ControllerConfig, Law, ObserverInit, SBracket, UnifiedGains};
 use crate::force::{ForceEvent, ForceSchedule};
 use crate::model::{FjrParams, FjrState};
-use crate::params::{DefaultValue as D, ParamError, ParamSet, ParamSources, ParamSpec, ParamType as T, Rule};
+use crate::params::{
+    DefaultValue as D, ParamError, ParamSet, ParamSources, ParamSpec, ParamType as T, Rule,
+};
 use crate::plant::{JointLimits, PlantConfig};
 use nalgebra::{Vector2, Vector3, Vector4};
 
@@ -17,8 +19,24 @@ pub const PLANT_NODE: &str = "fjr_plant_node";
 /// Controller node name.
 pub const CONTROLLER_NODE: &str = "fjr_controller_node";
 
-const fn p(name: &'static str, ty: T, default: D, rule: Rule, unit: &'static str, runtime: bool, doc: &'static str) -> ParamSpec {
-    ParamSpec { name, ty, default, rule, unit, runtime, doc }
+const fn p(
+    name: &'static str,
+    ty: T,
+    default: D,
+    rule: Rule,
+    unit: &'static str,
+    runtime: bool,
+    doc: &'static str,
+) -> ParamSpec {
+    ParamSpec {
+        name,
+        ty,
+        default,
+        rule,
+        unit,
+        runtime,
+        doc,
+    }
 }
 const V2: T = T::DoubleArray(Some(2));
 const ANY: T = T::DoubleArray(None);
@@ -154,39 +172,85 @@ pub fn plant_config(p: &ParamSet) -> Result<(PlantConfig, ForceSchedule), ParamE
         "explicit" => p.vec2("initial.theta"),
         _ => model.equilibrium_motor_position(&q),
     };
-    let initial = FjrState { q, dq: p.vec2("initial.dq"), theta, dtheta: p.vec2("initial.dtheta") };
+    let initial = FjrState {
+        q,
+        dq: p.vec2("initial.dq"),
+        theta,
+        dtheta: p.vec2("initial.dtheta"),
+    };
     let joint_limits = if p.bool("joint_limits.enabled") {
         let (lower, upper) = (p.vec2("joint_limits.lower"), p.vec2("joint_limits.upper"));
         for i in 0..2 {
             if lower[i] >= upper[i] {
-                return Err(ParamError::invalid(format!("joint_limits.lower[{i}]"), lower[i], format!("must be < joint_limits.upper[{i}] = {}", upper[i])));
+                return Err(ParamError::invalid(
+                    format!("joint_limits.lower[{i}]"),
+                    lower[i],
+                    format!("must be < joint_limits.upper[{i}] = {}", upper[i]),
+                ));
             }
         }
-        Some(JointLimits { lower, upper, stiffness: p.f64("joint_limits.stiffness"), damping: p.f64("joint_limits.damping") })
+        Some(JointLimits {
+            lower,
+            upper,
+            stiffness: p.f64("joint_limits.stiffness"),
+            damping: p.f64("joint_limits.damping"),
+        })
     } else {
         None
     };
-    let cfg = PlantConfig { model, substeps: p.i64("integration.substeps") as usize, initial, joint_limits };
+    let cfg = PlantConfig {
+        model,
+        substeps: p.i64("integration.substeps") as usize,
+        initial,
+        joint_limits,
+    };
     Ok((cfg, force_schedule(p)?))
 }
 
 fn force_schedule(p: &ParamSet) -> Result<ForceSchedule, ParamError> {
-    let names = ["force_events.start", "force_events.end", "force_events.ramp", "force_events.fx", "force_events.fy"];
+    let names = [
+        "force_events.start",
+        "force_events.end",
+        "force_events.ramp",
+        "force_events.fx",
+        "force_events.fy",
+    ];
     let cols: Vec<&[f64]> = names.iter().map(|n| p.f64s(n)).collect();
     let n = cols[0].len();
     for (name, c) in names.iter().zip(&cols).skip(1) {
         if c.len() != n {
-            return Err(ParamError::invalid(*name, crate::params::ParamValue::DoubleArray(c.to_vec()), format!("must have as many entries as force_events.start ({n})")));
+            return Err(ParamError::invalid(
+                *name,
+                crate::params::ParamValue::DoubleArray(c.to_vec()),
+                format!("must have as many entries as force_events.start ({n})"),
+            ));
         }
     }
     let mut events = Vec::with_capacity(n);
+    #[allow(clippy::needless_range_loop)] // i indexes five parallel arrays
     for i in 0..n {
-        let e = ForceEvent { start: cols[0][i], end: cols[1][i], ramp: cols[2][i], force: Vector2::new(cols[3][i], cols[4][i]) };
+        let e = ForceEvent {
+            start: cols[0][i],
+            end: cols[1][i],
+            ramp: cols[2][i],
+            force: Vector2::new(cols[3][i], cols[4][i]),
+        };
         if e.end <= e.start {
-            return Err(ParamError::invalid(format!("force_events.end[{i}]"), e.end, format!("must be > force_events.start[{i}] = {}", e.start)));
+            return Err(ParamError::invalid(
+                format!("force_events.end[{i}]"),
+                e.end,
+                format!("must be > force_events.start[{i}] = {}", e.start),
+            ));
         }
         if 2.0 * e.ramp > e.end - e.start {
-            return Err(ParamError::invalid(format!("force_events.ramp[{i}]"), e.ramp, format!("must be at most half the event length ({})", (e.end - e.start) / 2.0)));
+            return Err(ParamError::invalid(
+                format!("force_events.ramp[{i}]"),
+                e.ramp,
+                format!(
+                    "must be at most half the event length ({})",
+                    (e.end - e.start) / 2.0
+                ),
+            ));
         }
         events.push(e);
     }
@@ -227,12 +291,26 @@ pub fn controller_config(p: &ParamSet) -> Result<ControllerConfig, ParamError> {
     let p_theta_o0 = v4(p.f64s("estimates.p_theta_o"));
     for i in 0..2 {
         if p_theta_o0[i] <= 0.0 {
-            return Err(ParamError::invalid(format!("estimates.p_theta_o[{i}]"), p_theta_o0[i], "must be > 0 (the observer divides by B̂_o)"));
+            return Err(ParamError::invalid(
+                format!("estimates.p_theta_o[{i}]"),
+                p_theta_o0[i],
+                "must be > 0 (the observer divides by B̂_o)",
+            ));
         }
     }
-    let thresholds = (p.f64("mode.compliance_below"), p.f64("mode.vibration_suppression_above"));
+    let thresholds = (
+        p.f64("mode.compliance_below"),
+        p.f64("mode.vibration_suppression_above"),
+    );
     if thresholds.0 >= thresholds.1 {
-        return Err(ParamError::invalid("mode.compliance_below", thresholds.0, format!("must be < mode.vibration_suppression_above = {}", thresholds.1)));
+        return Err(ParamError::invalid(
+            "mode.compliance_below",
+            thresholds.0,
+            format!(
+                "must be < mode.vibration_suppression_above = {}",
+                thresholds.1
+            ),
+        ));
     }
     Ok(ControllerConfig {
         law,
@@ -245,11 +323,23 @@ pub fn controller_config(p: &ParamSet) -> Result<ControllerConfig, ParamError> {
         p_q0: v3(p.f64s("estimates.p_q")),
         p_theta0: v4(p.f64s("estimates.p_theta")),
         p_theta_o0,
-        s_bracket: if p.str("vibration_suppression.bracket") == "negated" { SBracket::Negated } else { SBracket::AsPrinted },
-        observer_init: if p.str("observer.init") == "motor_position" { ObserverInit::MotorPosition } else { ObserverInit::DesiredInput },
-        observer_inertia_floor: p.bool("observer.projection").then(|| p.f64("observer.inertia_floor")),
+        s_bracket: if p.str("vibration_suppression.bracket") == "negated" {
+            SBracket::Negated
+        } else {
+            SBracket::AsPrinted
+        },
+        observer_init: if p.str("observer.init") == "motor_position" {
+            ObserverInit::MotorPosition
+        } else {
+            ObserverInit::DesiredInput
+        },
+        observer_inertia_floor: p
+            .bool("observer.projection")
+            .then(|| p.f64("observer.inertia_floor")),
         derivative_time_constant: p.f64("derivative_filter.time_constant"),
-        torque_limit: p.bool("torque_limit.enabled").then(|| p.vec2("torque_limit.max")),
+        torque_limit: p
+            .bool("torque_limit.enabled")
+            .then(|| p.vec2("torque_limit.max")),
         omega_rise_time_constant: p.f64("omega_filter.rise_time_constant"),
         omega_fall_time_constant: p.f64("omega_filter.fall_time_constant"),
         mode_thresholds: thresholds,
@@ -275,12 +365,28 @@ impl ScenarioParams {
 
     /// Resolves each node from its own sources (per-node `-p` overrides) and checks that they build
     /// valid configurations and agree on the shared values. Errors name the node.
-    pub fn resolve_each(plant_src: &ParamSources, ctrl_src: &ParamSources, ns: &str) -> Result<Self, ParamError> {
-        let fqn = |n: &str| if ns == "/" { format!("/{n}") } else { format!("{ns}/{n}") };
-        let named = |node: &str, e: ParamError| ParamError::File { file: fqn(node), message: e.to_string() };
-        let plant = plant_src.resolve(PLANT_PARAMS, &fqn(PLANT_NODE), &[CONTROLLER_PARAMS]).map_err(|e| named(PLANT_NODE, e))?;
-        let controller =
-            ctrl_src.resolve(CONTROLLER_PARAMS, &fqn(CONTROLLER_NODE), &[PLANT_PARAMS]).map_err(|e| named(CONTROLLER_NODE, e))?;
+    pub fn resolve_each(
+        plant_src: &ParamSources,
+        ctrl_src: &ParamSources,
+        ns: &str,
+    ) -> Result<Self, ParamError> {
+        let fqn = |n: &str| {
+            if ns == "/" {
+                format!("/{n}")
+            } else {
+                format!("{ns}/{n}")
+            }
+        };
+        let named = |node: &str, e: ParamError| ParamError::File {
+            file: fqn(node),
+            message: e.to_string(),
+        };
+        let plant = plant_src
+            .resolve(PLANT_PARAMS, &fqn(PLANT_NODE), &[CONTROLLER_PARAMS])
+            .map_err(|e| named(PLANT_NODE, e))?;
+        let controller = ctrl_src
+            .resolve(CONTROLLER_PARAMS, &fqn(CONTROLLER_NODE), &[PLANT_PARAMS])
+            .map_err(|e| named(CONTROLLER_NODE, e))?;
         plant_config(&plant).map_err(|e| named(PLANT_NODE, e))?;
         controller_config(&controller).map_err(|e| named(CONTROLLER_NODE, e))?;
         for name in ["control_rate", "clock_mode"] {
@@ -288,7 +394,10 @@ impl ScenarioParams {
                 return Err(ParamError::invalid(
                     format!("{CONTROLLER_NODE}.{name}"),
                     controller.get(name),
-                    format!("must equal {PLANT_NODE}.{name} = {} (set it once under `/**`)", plant.get(name)),
+                    format!(
+                        "must equal {PLANT_NODE}.{name} = {} (set it once under `/**`)",
+                        plant.get(name)
+                    ),
                 ));
             }
         }
@@ -318,9 +427,14 @@ mod tests {
     fn declarations_are_unique_and_defaults_valid() {
         for specs in [PLANT_PARAMS, CONTROLLER_PARAMS] {
             for (i, s) in specs.iter().enumerate() {
-                assert!(specs[i + 1..].iter().all(|o| o.name != s.name), "duplicate {}", s.name);
+                assert!(
+                    specs[i + 1..].iter().all(|o| o.name != s.name),
+                    "duplicate {}",
+                    s.name
+                );
                 let d = ParamSet::defaults(specs);
-                crate::params::validate(s, d.get(s.name)).unwrap_or_else(|e| panic!("default of {}: {e}", s.name));
+                crate::params::validate(s, d.get(s.name))
+                    .unwrap_or_else(|e| panic!("default of {}: {e}", s.name));
                 assert!(!s.doc.is_empty(), "{} has no description", s.name);
             }
         }
@@ -329,20 +443,39 @@ mod tests {
     #[test]
     fn force_event_arrays_must_agree() {
         let mut p = ParamSet::defaults(PLANT_PARAMS);
-        p.set("force_events.start", &crate::params::ParamValue::DoubleArray(vec![7.0])).unwrap();
+        p.set(
+            "force_events.start",
+            &crate::params::ParamValue::DoubleArray(vec![7.0]),
+        )
+        .unwrap();
         let e = plant_config(&p).unwrap_err().to_string();
-        assert!(e.contains("force_events.end") && e.contains("as many entries"), "{e}");
-        for (n, v) in [("force_events.end", 6.0), ("force_events.ramp", 0.04), ("force_events.fx", 1.0), ("force_events.fy", 1.0)] {
-            p.set(n, &crate::params::ParamValue::DoubleArray(vec![v])).unwrap();
+        assert!(
+            e.contains("force_events.end") && e.contains("as many entries"),
+            "{e}"
+        );
+        for (n, v) in [
+            ("force_events.end", 6.0),
+            ("force_events.ramp", 0.04),
+            ("force_events.fx", 1.0),
+            ("force_events.fy", 1.0),
+        ] {
+            p.set(n, &crate::params::ParamValue::DoubleArray(vec![v]))
+                .unwrap();
         }
         let e = plant_config(&p).unwrap_err().to_string();
-        assert!(e.contains("force_events.end[0]") && e.contains("must be > force_events.start[0]"), "{e}");
+        assert!(
+            e.contains("force_events.end[0]") && e.contains("must be > force_events.start[0]"),
+            "{e}"
+        );
     }
 
     #[test]
     fn mismatched_shared_values_are_refused() {
         let src = ParamSources {
-            files: vec![("x".into(), "/**/fjr_plant_node:\n  ros__parameters:\n    control_rate: 500.0\n".into())],
+            files: vec![(
+                "x".into(),
+                "/**/fjr_plant_node:\n  ros__parameters:\n    control_rate: 500.0\n".into(),
+            )],
             overrides: vec![],
         };
         let e = ScenarioParams::resolve(&src, "/").unwrap_err().to_string();

@@ -26,7 +26,9 @@ pub struct Measurement {
 impl Measurement {
     /// True when every component is finite.
     pub fn is_finite(&self) -> bool {
-        [self.q, self.dq, self.theta, self.dtheta, self.f_e].iter().all(|v| v.iter().all(|x| x.is_finite()))
+        [self.q, self.dq, self.theta, self.dtheta, self.f_e]
+            .iter()
+            .all(|v| v.iter().all(|x| x.is_finite()))
     }
 }
 
@@ -284,6 +286,7 @@ fn signum(x: f64) -> f64 {
 }
 
 /// Eq.(9): θ_d = q − K⁻¹{ω[K_p arctan(γe_q) + K_d q̇] − Y_q(q)p̂_q − ωs}.
+#[allow(clippy::too_many_arguments)] // one argument per symbol of the equation
 pub fn desired_input(
     g: &UnifiedGains,
     stiffness: &Vector2<f64>,
@@ -294,7 +297,10 @@ pub fn desired_input(
     p_q: &Vector3<f64>,
     s: &Vector2<f64>,
 ) -> Vector2<f64> {
-    let pd = g.k_p.component_mul(&g.gamma.component_mul(e_q).map(f64::atan)) + g.k_d.component_mul(dq);
+    let pd = g
+        .k_p
+        .component_mul(&g.gamma.component_mul(e_q).map(f64::atan))
+        + g.k_d.component_mul(dq);
     let brace = pd * omega - gravity_regressor(q) * p_q - s * omega;
     q - brace.component_div(stiffness)
 }
@@ -395,7 +401,11 @@ impl Controller {
     fn weight(&mut self, f_e: &Vector2<f64>) -> (f64, f64, f64) {
         let c = &self.cfg;
         let (beta, raw) = weight_factor(f_e, c.radius, c.kappa);
-        let tc = if raw > self.st.omega { c.omega_rise_time_constant } else { c.omega_fall_time_constant };
+        let tc = if raw > self.st.omega {
+            c.omega_rise_time_constant
+        } else {
+            c.omega_fall_time_constant
+        };
         let omega = if !self.st.initialized || tc <= 0.0 {
             raw
         } else {
@@ -446,7 +456,8 @@ impl Controller {
         // θ̂̈_d by a first-order filtered difference, y_k = (T y_{k−1} + x_k − x_{k−1}) / (T + dt).
         if st.initialized {
             let tc = c.derivative_time_constant;
-            st.ddtheta_hat_d = (st.ddtheta_hat_d * tc + (dtheta_hat_d - st.prev_dtheta_hat_d)) / (tc + dt);
+            st.ddtheta_hat_d =
+                (st.ddtheta_hat_d * tc + (dtheta_hat_d - st.prev_dtheta_hat_d)) / (tc + dt);
         } else {
             st.ddtheta_hat_d = Vector2::zeros();
         }
@@ -490,14 +501,23 @@ impl Controller {
         let g = &c.gains;
         let st = &mut self.st;
         // Eq.(10): p̂̇_q = −Γ_q Y_qᵀ(q) q̇.
-        st.p_q -= g.gamma_q.component_mul(&(gravity_regressor(&m.q).transpose() * m.dq)) * dt;
+        st.p_q -= g
+            .gamma_q
+            .component_mul(&(gravity_regressor(&m.q).transpose() * m.dq))
+            * dt;
         // Eq.(25): p̂̇_θ = −Γ_θ Y_θᵀ(θ̂̇_r, θ̂̈_r) ê_sθ, Y_θ = [diag(θ̂̈_r) diag(θ̂̇_r)].
-        let y_e = Vector4::new(ddtheta_r.x * e_s.x, ddtheta_r.y * e_s.y, dtheta_r.x * e_s.x, dtheta_r.y * e_s.y);
+        let y_e = Vector4::new(
+            ddtheta_r.x * e_s.x,
+            ddtheta_r.y * e_s.y,
+            dtheta_r.x * e_s.x,
+            dtheta_r.y * e_s.y,
+        );
         st.p_theta -= g.gamma_theta.component_mul(&y_e) * dt;
         // Eq.(20), second line: φ̇ = B̂_o⁻¹[τ − K(θ − q) − D̂_θo φ + K_o e_o].
         let b_o = Vector2::new(st.p_theta_o[0], st.p_theta_o[1]);
         let d_o = Vector2::new(st.p_theta_o[2], st.p_theta_o[3]);
-        let dphi = (tau - spring - d_o.component_mul(&st.phi) + g.k_o.component_mul(&e_o)).component_div(&b_o);
+        let dphi = (tau - spring - d_o.component_mul(&st.phi) + g.k_o.component_mul(&e_o))
+            .component_div(&b_o);
         // Eq.(21): p̂̇_θbo = −Γ_θbo Y_θb(φ̇) z, p̂̇_θdo = −Γ_θdo Y_θd(φ) z, z = θ̇ − φ.
         let z = m.dtheta - st.phi;
         let db_o = -g.gamma_theta_bo.component_mul(&dphi.component_mul(&z));
@@ -513,7 +533,11 @@ impl Controller {
         }
         st.initialized = true;
 
-        Output { tau, mode: classify(omega, c.mode_thresholds), terms }
+        Output {
+            tau,
+            mode: classify(omega, c.mode_thresholds),
+            terms,
+        }
     }
 
     /// Tomei's motor PD with constant gravity compensation (the paper's ref. \[5\]):
@@ -524,7 +548,8 @@ impl Controller {
         let (kp, kd) = c.motor_pd;
         let g_hat = gravity_regressor(&c.q_d) * c.p_q0;
         let theta_ref = c.q_d + g_hat.component_div(&c.stiffness);
-        let tau_unsat = kp.component_mul(&(theta_ref - m.theta)) - kd.component_mul(&m.dtheta) + g_hat;
+        let tau_unsat =
+            kp.component_mul(&(theta_ref - m.theta)) - kd.component_mul(&m.dtheta) + g_hat;
         let (tau, saturated) = self.saturate(tau_unsat);
         self.st.initialized = true;
         let terms = Terms {
@@ -541,7 +566,11 @@ impl Controller {
             saturated,
             ..Default::default()
         };
-        Output { tau, mode: classify(omega, c.mode_thresholds), terms }
+        Output {
+            tau,
+            mode: classify(omega, c.mode_thresholds),
+            terms,
+        }
     }
 }
 
@@ -563,7 +592,7 @@ mod tests {
         assert!((w - (1.0 - 1.0 / (1.0 + (-22.5f64).exp()))).abs() < 1e-15);
         // No overflow far outside the region.
         let (_, w) = weight_factor(&Vector2::new(1e3, 0.0), 2.0, 10.0);
-        assert!(w >= 0.0 && w < 1e-300);
+        assert!((0.0..1e-300).contains(&w));
     }
 
     #[test]
@@ -580,7 +609,10 @@ mod tests {
         let n = vibration_suppression_term(&g, SBracket::Negated, &e_q, &dq, &dth);
         assert!((n.x - ((-3.8 - 0.9) * 0.5 - 3.75)).abs() < 1e-12);
         // s vanishes at rest.
-        assert_eq!(vibration_suppression_term(&g, SBracket::AsPrinted, &e_q, &Vector2::zeros(), &dth), Vector2::zeros());
+        assert_eq!(
+            vibration_suppression_term(&g, SBracket::AsPrinted, &e_q, &Vector2::zeros(), &dth),
+            Vector2::zeros()
+        );
     }
 
     #[test]
@@ -591,12 +623,30 @@ mod tests {
         let q = Vector2::new(0.3, 0.2);
         let p = Vector3::new(13.734, 3.924, 3.924);
         let s = Vector2::new(7.0, -3.0);
-        let td = desired_input(&g, &k, 0.0, &q, &Vector2::new(0.5, 0.5), &Vector2::new(1.0, 1.0), &p, &s);
+        let td = desired_input(
+            &g,
+            &k,
+            0.0,
+            &q,
+            &Vector2::new(0.5, 0.5),
+            &Vector2::new(1.0, 1.0),
+            &p,
+            &s,
+        );
         let expect = q + (gravity_regressor(&q) * p) / 100.0;
         assert!((td - expect).norm() < 1e-14);
         // Eq.(12) with ω = 1 and q̇ = 0, s = 0: θ_d = q − K⁻¹[K_p arctan(γ e_q) − ĝ].
         let e_q = Vector2::new(-0.2, 0.1);
-        let td = desired_input(&g, &k, 1.0, &q, &e_q, &Vector2::zeros(), &p, &Vector2::zeros());
+        let td = desired_input(
+            &g,
+            &k,
+            1.0,
+            &q,
+            &e_q,
+            &Vector2::zeros(),
+            &p,
+            &Vector2::zeros(),
+        );
         let x = (10.0 * (1.5f64 * -0.2).atan() - (gravity_regressor(&q) * p).x) / 100.0;
         assert!((td.x - (q.x - x)).abs() < 1e-14);
     }

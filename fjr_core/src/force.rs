@@ -22,7 +22,12 @@ pub struct ForceEvent {
 impl ForceEvent {
     /// The paper's compliance event: t₁ = 7 s, t₂ = 8.5 s, δt = 0.04 s, a = (1.5, −2) N.
     pub fn paper() -> Self {
-        Self { start: 7.0, end: 8.5, ramp: 0.04, force: Vector2::new(1.5, -2.0) }
+        Self {
+            start: 7.0,
+            end: 8.5,
+            ramp: 0.04,
+            force: Vector2::new(1.5, -2.0),
+        }
     }
 
     /// Scalar envelope in \[0, 1\] at time `t`.

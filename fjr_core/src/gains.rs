@@ -109,7 +109,9 @@ pub fn check(c: &ControllerConfig, plant: &FjrParams, q0: &Vector2<f64>) -> Vec<
         detail: format!("{line2_l:.4} > {line2_r:.4}"),
         pass: line2_l > line2_r,
     });
-    let kk_max = max2(Vector2::from_fn(|i, _| (g.k_theta[i] * c.stiffness[i]).powi(2)));
+    let kk_max = max2(Vector2::from_fn(|i, _| {
+        (g.k_theta[i] * c.stiffness[i]).powi(2)
+    }));
     let line3_l = ko_min * (g.lambda_o * kth_min - ko_max / 4.0) * (l2 * kd_min - k2_max / 4.0);
     let line3_r = l2 * kk_max / 4.0;
     out.push(Condition {
@@ -125,7 +127,13 @@ pub fn check(c: &ControllerConfig, plant: &FjrParams, q0: &Vector2<f64>) -> Vec<
 pub fn report(conds: &[Condition]) -> String {
     let mut s = String::new();
     for c in conds {
-        s.push_str(&format!("{} {:<18} {}\n      {}\n", if c.pass { "PASS" } else { "FAIL" }, c.label, c.statement, c.detail));
+        s.push_str(&format!(
+            "{} {:<18} {}\n      {}\n",
+            if c.pass { "PASS" } else { "FAIL" },
+            c.label,
+            c.statement,
+            c.detail
+        ));
     }
     let failed = conds.iter().filter(|c| !c.pass).count();
     s.push_str(&format!(
@@ -170,7 +178,11 @@ mod tests {
         assert!(!by("Eq.(47) at ω = 0").pass);
         // 2²·50·0.2 = 40 against 100²/4 = 2500.
         let l1 = by("Eq.(57) line 1");
-        assert!(!l1.pass && l1.detail.contains("40.0000 > 2500.0000"), "{}", l1.detail);
+        assert!(
+            !l1.pass && l1.detail.contains("40.0000 > 2500.0000"),
+            "{}",
+            l1.detail
+        );
         assert!(by("Eq.(57) line 2").pass);
         // η_max = (2.8/3.5)² = 0.64 < ‖(π/4, π/6)‖ = 0.944.
         let e46 = by("Eq.(46)");
@@ -187,7 +199,12 @@ mod tests {
         let mut plant = FjrParams::paper();
         plant.link_damping = Vector2::new(5.0, 5.0);
         let conds = check(&c, &plant, &c.q_d);
-        for l in ["Eq.(57) line 1", "Eq.(57) line 2", "Eq.(57) line 3", "Eq.(46)"] {
+        for l in [
+            "Eq.(57) line 1",
+            "Eq.(57) line 2",
+            "Eq.(57) line 3",
+            "Eq.(46)",
+        ] {
             let x = conds.iter().find(|x| x.label == l).unwrap();
             assert!(x.pass, "{l}: {}", x.detail);
         }

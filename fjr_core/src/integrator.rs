@@ -19,7 +19,13 @@ pub fn rk4_step<S: OdeState>(f: &mut impl FnMut(f64, &S) -> S, t: f64, x: &S, h:
 }
 
 /// Integrates from `t0` over `span` in `n` equal RK4 steps.
-pub fn rk4_integrate<S: OdeState>(f: &mut impl FnMut(f64, &S) -> S, t0: f64, x0: &S, span: f64, n: usize) -> S {
+pub fn rk4_integrate<S: OdeState>(
+    f: &mut impl FnMut(f64, &S) -> S,
+    t0: f64,
+    x0: &S,
+    span: f64,
+    n: usize,
+) -> S {
     let h = span / n as f64;
     let mut x = *x0;
     for i in 0..n {
@@ -43,7 +49,8 @@ mod tests {
     /// Damped, forced oscillator ẍ + 2ζω ẋ + ω² x = cos t, whose solution is known in closed form.
     fn error_with_steps(n: usize) -> f64 {
         let (w, z) = (3.0_f64, 0.1_f64);
-        let mut f = |t: f64, x: &Osc| Osc([x.0[1], t.cos() - 2.0 * z * w * x.0[1] - w * w * x.0[0]]);
+        let mut f =
+            |t: f64, x: &Osc| Osc([x.0[1], t.cos() - 2.0 * z * w * x.0[1] - w * w * x.0[0]]);
         // Particular solution A cos t + B sin t.
         let den = (w * w - 1.0).powi(2) + (2.0 * z * w).powi(2);
         let (a, b) = ((w * w - 1.0) / den, 2.0 * z * w / den);
@@ -62,8 +69,14 @@ mod tests {
         let e3 = error_with_steps(400);
         let order1 = (e1 / e2).log2();
         let order2 = (e2 / e3).log2();
-        assert!((3.8..4.3).contains(&order1), "observed order {order1} (errors {e1:e}, {e2:e})");
-        assert!((3.8..4.3).contains(&order2), "observed order {order2} (errors {e2:e}, {e3:e})");
+        assert!(
+            (3.8..4.3).contains(&order1),
+            "observed order {order1} (errors {e1:e}, {e2:e})"
+        );
+        assert!(
+            (3.8..4.3).contains(&order2),
+            "observed order {order2} (errors {e2:e}, {e3:e})"
+        );
     }
 
     #[test]

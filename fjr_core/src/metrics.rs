@@ -65,10 +65,15 @@ pub fn compute(
     for i in 0..2 {
         let step = q_d[i] - q0[i];
         if step.abs() > 1e-12 {
-            let over = reg.iter().map(|s| (s.state.q[i] - q_d[i]) * step.signum()).fold(0.0f64, f64::max);
+            let over = reg
+                .iter()
+                .map(|s| (s.state.q[i] - q_d[i]) * step.signum())
+                .fold(0.0f64, f64::max);
             overshoot_pct[i] = 100.0 * over / step.abs();
             let band = 0.02 * step.abs();
-            let last_out = reg.iter().rposition(|s| (s.state.q[i] - q_d[i]).abs() > band);
+            let last_out = reg
+                .iter()
+                .rposition(|s| (s.state.q[i] - q_d[i]).abs() > band);
             settling_time[i] = match last_out {
                 None => reg.first().map(|s| s.t),
                 Some(k) if k + 1 < reg.len() => Some(reg[k + 1].t),
@@ -85,16 +90,29 @@ pub fn compute(
     }
     let outside = |s: &Sample| s.f_e.norm() > radius;
     let force_first_exceeds_radius = samples.iter().find(|s| outside(s)).map(|s| s.t);
-    let force_last_back_inside = samples.windows(2).rev().find(|w| outside(&w[0]) && !outside(&w[1])).map(|w| w[1].t);
-    let omega_first_below_half = samples.iter().find(|s| s.out.terms.omega < 0.5).map(|s| s.t);
-    let omega_last_above_half =
-        samples.windows(2).rev().find(|w| w[0].out.terms.omega < 0.5 && w[1].out.terms.omega >= 0.5).map(|w| w[1].t);
+    let force_last_back_inside = samples
+        .windows(2)
+        .rev()
+        .find(|w| outside(&w[0]) && !outside(&w[1]))
+        .map(|w| w[1].t);
+    let omega_first_below_half = samples
+        .iter()
+        .find(|s| s.out.terms.omega < 0.5)
+        .map(|s| s.t);
+    let omega_last_above_half = samples
+        .windows(2)
+        .rev()
+        .find(|w| w[0].out.terms.omega < 0.5 && w[1].out.terms.omega >= 0.5)
+        .map(|w| w[1].t);
     let max_excursion_during_events = samples
         .iter()
         .filter(|s| event_active(s.t))
         .map(|s| (s.state.q - q_d).norm())
         .fold(None, |m: Option<f64>, e| Some(m.map_or(e, |m| m.max(e))));
-    let saturated = samples.iter().filter(|s| s.out.terms.saturated.iter().any(|&b| b)).count();
+    let saturated = samples
+        .iter()
+        .filter(|s| s.out.terms.saturated.iter().any(|&b| b))
+        .count();
     Metrics {
         duration: samples.last().map_or(0.0, |s| s.t),
         overshoot_pct,
@@ -107,8 +125,14 @@ pub fn compute(
         omega_first_below_half,
         omega_last_above_half,
         max_excursion_during_events,
-        final_error_norm: samples.last().map_or(f64::NAN, |s| (s.state.q - q_d).norm()),
-        saturated_fraction: if samples.is_empty() { 0.0 } else { saturated as f64 / samples.len() as f64 },
+        final_error_norm: samples
+            .last()
+            .map_or(f64::NAN, |s| (s.state.q - q_d).norm()),
+        saturated_fraction: if samples.is_empty() {
+            0.0
+        } else {
+            saturated as f64 / samples.len() as f64
+        },
         diverged: divergence.map(|d| d.reason.clone()),
         diverged_at: divergence.map(|d| d.t),
     }
@@ -117,23 +141,63 @@ pub fn compute(
 impl Metrics {
     /// A human-readable table.
     pub fn table(&self) -> String {
-        let opt = |v: Option<f64>, unit: &str| v.map_or("—".to_string(), |x| format!("{x:.4} {unit}"));
+        let opt =
+            |v: Option<f64>, unit: &str| v.map_or("—".to_string(), |x| format!("{x:.4} {unit}"));
         let mut s = String::new();
-        let mut row = |k: &str, a: String, b: String| s.push_str(&format!("  {k:<34} {a:>16} {b:>16}\n"));
+        let mut row =
+            |k: &str, a: String, b: String| s.push_str(&format!("  {k:<34} {a:>16} {b:>16}\n"));
         row("metric", "joint 1".into(), "joint 2".into());
-        row("overshoot (% of step)", format!("{:.3}", self.overshoot_pct[0]), format!("{:.3}", self.overshoot_pct[1]));
-        row("settling time, 2 % band", opt(self.settling_time[0], "s"), opt(self.settling_time[1], "s"));
-        row("final |q − q_d|", format!("{:.3e} rad", self.final_error[0]), format!("{:.3e} rad", self.final_error[1]));
-        row("max |τ|", format!("{:.3} N·m", self.max_abs_tau[0]), format!("{:.3} N·m", self.max_abs_tau[1]));
-        row("max |e_o|", format!("{:.4} rad", self.max_abs_e_o[0]), format!("{:.4} rad", self.max_abs_e_o[1]));
+        row(
+            "overshoot (% of step)",
+            format!("{:.3}", self.overshoot_pct[0]),
+            format!("{:.3}", self.overshoot_pct[1]),
+        );
+        row(
+            "settling time, 2 % band",
+            opt(self.settling_time[0], "s"),
+            opt(self.settling_time[1], "s"),
+        );
+        row(
+            "final |q − q_d|",
+            format!("{:.3e} rad", self.final_error[0]),
+            format!("{:.3e} rad", self.final_error[1]),
+        );
+        row(
+            "max |τ|",
+            format!("{:.3} N·m", self.max_abs_tau[0]),
+            format!("{:.3} N·m", self.max_abs_tau[1]),
+        );
+        row(
+            "max |e_o|",
+            format!("{:.4} rad", self.max_abs_e_o[0]),
+            format!("{:.4} rad", self.max_abs_e_o[1]),
+        );
         let mut one = |k: &str, v: String| s.push_str(&format!("  {k:<34} {v:>16}\n"));
-        one("‖f_e‖ first exceeds R", opt(self.force_first_exceeds_radius, "s"));
+        one(
+            "‖f_e‖ first exceeds R",
+            opt(self.force_first_exceeds_radius, "s"),
+        );
         one("ω first below 0.5", opt(self.omega_first_below_half, "s"));
-        one("‖f_e‖ last back inside R", opt(self.force_last_back_inside, "s"));
-        one("ω last rises above 0.5", opt(self.omega_last_above_half, "s"));
-        one("max ‖q − q_d‖ during events", opt(self.max_excursion_during_events, "rad"));
-        one("final ‖q − q_d‖", format!("{:.3e} rad", self.final_error_norm));
-        one("saturated periods", format!("{:.2} %", 100.0 * self.saturated_fraction));
+        one(
+            "‖f_e‖ last back inside R",
+            opt(self.force_last_back_inside, "s"),
+        );
+        one(
+            "ω last rises above 0.5",
+            opt(self.omega_last_above_half, "s"),
+        );
+        one(
+            "max ‖q − q_d‖ during events",
+            opt(self.max_excursion_during_events, "rad"),
+        );
+        one(
+            "final ‖q − q_d‖",
+            format!("{:.3e} rad", self.final_error_norm),
+        );
+        one(
+            "saturated periods",
+            format!("{:.2} %", 100.0 * self.saturated_fraction),
+        );
         one(
             "diverged",
             match (&self.diverged, self.diverged_at) {

@@ -154,7 +154,8 @@ pub struct FjrState {
 impl FjrState {
     /// True when every component is finite.
     pub fn is_finite(&self) -> bool {
-        self.q.iter()
+        self.q
+            .iter()
             .chain(self.dq.iter())
             .chain(self.theta.iter())
             .chain(self.dtheta.iter())
@@ -198,7 +199,12 @@ impl FjrParams {
         );
         let ddtheta = (tau - self.motor_damping.component_mul(&x.dtheta) - spring)
             .component_div(&self.motor_inertia);
-        FjrState { q: x.dq, dq: ddq, theta: x.dtheta, dtheta: ddtheta }
+        FjrState {
+            q: x.dq,
+            dq: ddq,
+            theta: x.dtheta,
+            dtheta: ddtheta,
+        }
     }
 }
 
@@ -235,7 +241,8 @@ mod tests {
     #[test]
     fn coriolis_matches_paper_matrix_times_velocity() {
         let p = FjrParams::paper();
-        let (q, dq): (Vector2<f64>, Vector2<f64>) = (Vector2::new(0.2, 0.9), Vector2::new(-1.3, 2.1));
+        let (q, dq): (Vector2<f64>, Vector2<f64>) =
+            (Vector2::new(0.2, 0.9), Vector2::new(-1.3, 2.1));
         let h: f64 = 2.0 * 0.5 * 0.2 * q.y.sin();
         let c = Matrix2::new(-2.0 * h * dq.y, -h * dq.y, h * dq.x, 0.0);
         assert!((p.coriolis(&q, &dq) - c * dq).norm() < 1e-12);
@@ -259,7 +266,12 @@ mod tests {
     fn equilibrium_is_at_rest() {
         let p = FjrParams::paper();
         let q = Vector2::new(0.0, 0.0);
-        let x = FjrState { q, dq: Vector2::zeros(), theta: p.equilibrium_motor_position(&q), dtheta: Vector2::zeros() };
+        let x = FjrState {
+            q,
+            dq: Vector2::zeros(),
+            theta: p.equilibrium_motor_position(&q),
+            dtheta: Vector2::zeros(),
+        };
         let tau = p.spring_torque(&x.q, &x.theta); // motor torque balancing the spring
         let d = p.derivative(&x, &tau, &Vector2::zeros());
         assert!(d.dq.norm() < 1e-12 && d.dtheta.norm() < 1e-12);

@@ -106,10 +106,21 @@ fn from_yaml(y: &Yaml) -> Result<ParamValue, String> {
                 return Ok(ParamValue::DoubleArray(Vec::new()));
             }
             if vals.iter().all(|v| matches!(v, ParamValue::Bool(_))) {
-                ParamValue::BoolArray(vals.into_iter().map(|v| matches!(v, ParamValue::Bool(true))).collect())
+                ParamValue::BoolArray(
+                    vals.into_iter()
+                        .map(|v| matches!(v, ParamValue::Bool(true)))
+                        .collect(),
+                )
             } else if vals.iter().all(|v| matches!(v, ParamValue::Integer(_))) {
-                ParamValue::IntegerArray(vals.into_iter().map(|v| if let ParamValue::Integer(i) = v { i } else { 0 }).collect())
-            } else if vals.iter().all(|v| matches!(v, ParamValue::Integer(_) | ParamValue::Double(_))) {
+                ParamValue::IntegerArray(
+                    vals.into_iter()
+                        .map(|v| if let ParamValue::Integer(i) = v { i } else { 0 })
+                        .collect(),
+                )
+            } else if vals
+                .iter()
+                .all(|v| matches!(v, ParamValue::Integer(_) | ParamValue::Double(_)))
+            {
                 ParamValue::DoubleArray(
                     vals.into_iter()
                         .map(|v| match v {
@@ -120,9 +131,21 @@ fn from_yaml(y: &Yaml) -> Result<ParamValue, String> {
                         .collect(),
                 )
             } else if vals.iter().all(|v| matches!(v, ParamValue::String(_))) {
-                ParamValue::StringArray(vals.into_iter().map(|v| if let ParamValue::String(s) = v { s } else { String::new() }).collect())
+                ParamValue::StringArray(
+                    vals.into_iter()
+                        .map(|v| {
+                            if let ParamValue::String(s) = v {
+                                s
+                            } else {
+                                String::new()
+                            }
+                        })
+                        .collect(),
+                )
             } else {
-                return Err("a list must hold values of one type (bools, numbers or strings)".into());
+                return Err(
+                    "a list must hold values of one type (bools, numbers or strings)".into(),
+                );
             }
         }
         Yaml::Null => return Err("empty value (null) is not a parameter value".into()),
@@ -247,7 +270,11 @@ pub struct ParamSpec {
 pub enum ParamError {
     /// A value breaks its declaration's type or rule.
     #[error("parameter '{name}' = {value}: {rule}")]
-    Invalid { name: String, value: String, rule: String },
+    Invalid {
+        name: String,
+        value: String,
+        rule: String,
+    },
     /// A name no fjr node declares.
     #[error("unknown parameter '{name}'{hint}")]
     Unknown { name: String, hint: String },
@@ -261,8 +288,16 @@ pub enum ParamError {
 
 impl ParamError {
     /// A cross-parameter rule violation.
-    pub fn invalid(name: impl Into<String>, value: impl fmt::Display, rule: impl Into<String>) -> Self {
-        ParamError::Invalid { name: name.into(), value: value.to_string(), rule: rule.into() }
+    pub fn invalid(
+        name: impl Into<String>,
+        value: impl fmt::Display,
+        rule: impl Into<String>,
+    ) -> Self {
+        ParamError::Invalid {
+            name: name.into(),
+            value: value.to_string(),
+            rule: rule.into(),
+        }
     }
 }
 
@@ -277,8 +312,12 @@ pub fn validate(spec: &ParamSpec, value: &ParamValue) -> Result<ParamValue, Para
         (ParamType::Double, ParamValue::Double(d)) => ParamValue::Double(*d),
         (ParamType::Double, ParamValue::Integer(i)) => ParamValue::Double(*i as f64),
         (ParamType::String, ParamValue::String(s)) => ParamValue::String(s.clone()),
-        (ParamType::DoubleArray(_), ParamValue::DoubleArray(v)) => ParamValue::DoubleArray(v.clone()),
-        (ParamType::DoubleArray(_), ParamValue::IntegerArray(v)) => ParamValue::DoubleArray(v.iter().map(|&i| i as f64).collect()),
+        (ParamType::DoubleArray(_), ParamValue::DoubleArray(v)) => {
+            ParamValue::DoubleArray(v.clone())
+        }
+        (ParamType::DoubleArray(_), ParamValue::IntegerArray(v)) => {
+            ParamValue::DoubleArray(v.iter().map(|&i| i as f64).collect())
+        }
         _ => return Err(bad(type_rule())),
     };
     match (&v, spec.rule) {
@@ -290,10 +329,16 @@ pub fn validate(spec: &ParamSpec, value: &ParamValue) -> Result<ParamValue, Para
                 }
             }
             if let Some((i, x)) = a.iter().enumerate().find(|(_, x)| !r.check_f64(**x)) {
-                return Err(ParamError::invalid(format!("{}[{i}]", spec.name), format!("{x:?}"), r.describe()));
+                return Err(ParamError::invalid(
+                    format!("{}[{i}]", spec.name),
+                    format!("{x:?}"),
+                    r.describe(),
+                ));
             }
         }
-        (ParamValue::Integer(i), Rule::AtLeast(n)) if *i < n => return Err(bad(Rule::AtLeast(n).describe())),
+        (ParamValue::Integer(i), Rule::AtLeast(n)) if *i < n => {
+            return Err(bad(Rule::AtLeast(n).describe()))
+        }
         (ParamValue::String(s), Rule::OneOf(opts)) if !opts.contains(&s.as_str()) => {
             return Err(bad(Rule::OneOf(opts).describe()))
         }
@@ -330,32 +375,53 @@ pub struct RawParam {
 }
 
 /// Reads the parameters a params file gives the node `node_fqn` (e.g. `/fjr_plant_node`), in file order.
-pub fn parse_params_file(text: &str, file: &str, node_fqn: &str) -> Result<Vec<RawParam>, ParamError> {
-    let err = |message: String| ParamError::File { file: file.to_string(), message };
+pub fn parse_params_file(
+    text: &str,
+    file: &str,
+    node_fqn: &str,
+) -> Result<Vec<RawParam>, ParamError> {
+    let err = |message: String| ParamError::File {
+        file: file.to_string(),
+        message,
+    };
     let docs = YamlLoader::load_from_str(text).map_err(|e| err(format!("not valid YAML: {e}")))?;
     let mut out = Vec::new();
-    let Some(root) = docs.first() else { return Ok(out) };
+    let Some(root) = docs.first() else {
+        return Ok(out);
+    };
     let Yaml::Hash(sections) = root else {
-        return Err(err("a params file must be a mapping of node names to `ros__parameters`".into()));
+        return Err(err(
+            "a params file must be a mapping of node names to `ros__parameters`".into(),
+        ));
     };
     for (key, body) in sections {
-        let key = key.as_str().ok_or_else(|| err(format!("section key {key:?} is not a node name")))?;
+        let key = key
+            .as_str()
+            .ok_or_else(|| err(format!("section key {key:?} is not a node name")))?;
         if !section_matches(key, node_fqn) {
             continue;
         }
         // A section that matches an arbitrary node matches every node: it holds shared values.
         let shared = section_matches(key, "/__any__/__fjr_probe__");
         let Yaml::Hash(inner) = body else {
-            return Err(err(format!("section '{key}' must contain `ros__parameters:`")));
+            return Err(err(format!(
+                "section '{key}' must contain `ros__parameters:`"
+            )));
         };
         for (k, v) in inner {
             if k.as_str() != Some("ros__parameters") {
-                return Err(err(format!("section '{key}': unexpected key {k:?} (only `ros__parameters` is allowed)")));
+                return Err(err(format!(
+                    "section '{key}': unexpected key {k:?} (only `ros__parameters` is allowed)"
+                )));
             }
             match v {
                 Yaml::Hash(_) => flatten(v, "", &mut out, shared).map_err(err)?,
                 Yaml::Null => {}
-                _ => return Err(err(format!("section '{key}': `ros__parameters` must be a mapping"))),
+                _ => {
+                    return Err(err(format!(
+                        "section '{key}': `ros__parameters` must be a mapping"
+                    )))
+                }
             }
         }
     }
@@ -368,15 +434,27 @@ fn flatten(y: &Yaml, prefix: &str, out: &mut Vec<RawParam>, shared: bool) -> Res
             let k = match k {
                 Yaml::String(s) => s.clone(),
                 Yaml::Integer(i) => i.to_string(),
-                other => return Err(format!("parameter key {other:?} under '{prefix}' is not a name")),
+                other => {
+                    return Err(format!(
+                        "parameter key {other:?} under '{prefix}' is not a name"
+                    ))
+                }
             };
-            let name = if prefix.is_empty() { k } else { format!("{prefix}.{k}") };
+            let name = if prefix.is_empty() {
+                k
+            } else {
+                format!("{prefix}.{k}")
+            };
             flatten(v, &name, out, shared)?;
         }
         Ok(())
     } else {
         let value = from_yaml(y).map_err(|e| format!("parameter '{prefix}': {e}"))?;
-        out.push(RawParam { name: prefix.to_string(), value, shared });
+        out.push(RawParam {
+            name: prefix.to_string(),
+            value,
+            shared,
+        });
         Ok(())
     }
 }
@@ -391,7 +469,10 @@ pub struct ParamSet {
 impl ParamSet {
     /// All defaults.
     pub fn defaults(specs: &'static [ParamSpec]) -> Self {
-        Self { specs, values: specs.iter().map(|s| (s.name, s.default.value())).collect() }
+        Self {
+            specs,
+            values: specs.iter().map(|s| (s.name, s.default.value())).collect(),
+        }
     }
 
     /// The declarations.
@@ -407,7 +488,10 @@ impl ParamSet {
     /// Sets one value after validation. `shared_names` are names other fjr nodes declare: a shared
     /// (`/**`) entry for one of those is not an error for this node, just not ours.
     pub fn set(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
-        let spec = self.spec(name).ok_or_else(|| ParamError::Unknown { name: name.into(), hint: self.hint(name) })?;
+        let spec = self.spec(name).ok_or_else(|| ParamError::Unknown {
+            name: name.into(),
+            hint: self.hint(name),
+        })?;
         let v = validate(spec, value)?;
         self.values.insert(spec.name, v);
         Ok(())
@@ -415,9 +499,18 @@ impl ParamSet {
 
     /// Applies raw file entries: names this node does not declare are errors, unless they come from a
     /// shared section and `other_nodes` declares them.
-    pub fn apply(&mut self, raw: &[RawParam], other_nodes: &[&'static [ParamSpec]]) -> Result<(), ParamError> {
+    pub fn apply(
+        &mut self,
+        raw: &[RawParam],
+        other_nodes: &[&'static [ParamSpec]],
+    ) -> Result<(), ParamError> {
         for r in raw {
-            if self.spec(&r.name).is_none() && r.shared && other_nodes.iter().any(|s| s.iter().any(|p| p.name == r.name)) {
+            if self.spec(&r.name).is_none()
+                && r.shared
+                && other_nodes
+                    .iter()
+                    .any(|s| s.iter().any(|p| p.name == r.name))
+            {
                 continue;
             }
             self.set(&r.name, &r.value)?;
@@ -427,13 +520,25 @@ impl ParamSet {
 
     fn hint(&self, name: &str) -> String {
         let last = name.rsplit('.').next().unwrap_or(name);
-        let near: Vec<&str> = self.specs.iter().map(|s| s.name).filter(|n| n.ends_with(last) || n.contains(name)).take(3).collect();
-        if near.is_empty() { String::new() } else { format!(" (did you mean {}?)", near.join(", ")) }
+        let near: Vec<&str> = self
+            .specs
+            .iter()
+            .map(|s| s.name)
+            .filter(|n| n.ends_with(last) || n.contains(name))
+            .take(3)
+            .collect();
+        if near.is_empty() {
+            String::new()
+        } else {
+            format!(" (did you mean {}?)", near.join(", "))
+        }
     }
 
     /// A value (every declared name has one).
     pub fn get(&self, name: &str) -> &ParamValue {
-        self.values.get(name).unwrap_or_else(|| panic!("parameter '{name}' is not declared (programming error)"))
+        self.values
+            .get(name)
+            .unwrap_or_else(|| panic!("parameter '{name}' is not declared (programming error)"))
     }
 
     /// All (name, value) pairs in name order.
@@ -501,11 +606,16 @@ impl ParamSources {
     pub fn from_files(paths: &[std::path::PathBuf]) -> Result<Self, ParamError> {
         let mut files = Vec::new();
         for p in paths {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| ParamError::File { file: p.display().to_string(), message: format!("cannot read: {e}") })?;
+            let text = std::fs::read_to_string(p).map_err(|e| ParamError::File {
+                file: p.display().to_string(),
+                message: format!("cannot read: {e}"),
+            })?;
             files.push((p.display().to_string(), text));
         }
-        Ok(Self { files, overrides: Vec::new() })
+        Ok(Self {
+            files,
+            overrides: Vec::new(),
+        })
     }
 
     /// Resolves the parameters of node `node_fqn` declared by `specs`; `other_nodes` lists the other
@@ -522,7 +632,8 @@ impl ParamSources {
             set.apply(&raw, other_nodes)?;
         }
         for (name, raw) in &self.overrides {
-            let value = ParamValue::parse_cli(raw).map_err(|e| ParamError::invalid(name.clone(), raw, e))?;
+            let value = ParamValue::parse_cli(raw)
+                .map_err(|e| ParamError::invalid(name.clone(), raw, e))?;
             set.set(name, &value)?;
         }
         Ok(set)
@@ -534,13 +645,61 @@ mod tests {
     use super::*;
 
     static SPECS: &[ParamSpec] = &[
-        ParamSpec { name: "gains.k_p", ty: ParamType::DoubleArray(Some(2)), default: DefaultValue::Doubles(&[10.0, 10.0]), rule: Rule::Positive, unit: "N·m", runtime: true, doc: "" },
-        ParamSpec { name: "rate", ty: ParamType::Double, default: DefaultValue::Double(1000.0), rule: Rule::Positive, unit: "Hz", runtime: false, doc: "" },
-        ParamSpec { name: "law", ty: ParamType::String, default: DefaultValue::Str("unified"), rule: Rule::OneOf(&["unified", "motor_pd"]), unit: "", runtime: false, doc: "" },
-        ParamSpec { name: "substeps", ty: ParamType::Integer, default: DefaultValue::Integer(4), rule: Rule::AtLeast(1), unit: "", runtime: false, doc: "" },
-        ParamSpec { name: "events", ty: ParamType::DoubleArray(None), default: DefaultValue::Doubles(&[]), rule: Rule::Finite, unit: "s", runtime: false, doc: "" },
+        ParamSpec {
+            name: "gains.k_p",
+            ty: ParamType::DoubleArray(Some(2)),
+            default: DefaultValue::Doubles(&[10.0, 10.0]),
+            rule: Rule::Positive,
+            unit: "N·m",
+            runtime: true,
+            doc: "",
+        },
+        ParamSpec {
+            name: "rate",
+            ty: ParamType::Double,
+            default: DefaultValue::Double(1000.0),
+            rule: Rule::Positive,
+            unit: "Hz",
+            runtime: false,
+            doc: "",
+        },
+        ParamSpec {
+            name: "law",
+            ty: ParamType::String,
+            default: DefaultValue::Str("unified"),
+            rule: Rule::OneOf(&["unified", "motor_pd"]),
+            unit: "",
+            runtime: false,
+            doc: "",
+        },
+        ParamSpec {
+            name: "substeps",
+            ty: ParamType::Integer,
+            default: DefaultValue::Integer(4),
+            rule: Rule::AtLeast(1),
+            unit: "",
+            runtime: false,
+            doc: "",
+        },
+        ParamSpec {
+            name: "events",
+            ty: ParamType::DoubleArray(None),
+            default: DefaultValue::Doubles(&[]),
+            rule: Rule::Finite,
+            unit: "s",
+            runtime: false,
+            doc: "",
+        },
     ];
-    static OTHER: &[ParamSpec] = &[ParamSpec { name: "other_only", ty: ParamType::Bool, default: DefaultValue::Bool(false), rule: Rule::None, unit: "", runtime: false, doc: "" }];
+    static OTHER: &[ParamSpec] = &[ParamSpec {
+        name: "other_only",
+        ty: ParamType::Bool,
+        default: DefaultValue::Bool(false),
+        rule: Rule::None,
+        unit: "",
+        runtime: false,
+        doc: "",
+    }];
 
     #[test]
     fn section_matching_follows_rcl() {
@@ -550,16 +709,32 @@ mod tests {
         assert!(section_matches("/**/fjr_plant_node", "/a/b/fjr_plant_node"));
         assert!(section_matches("fjr_plant_node", "/fjr_plant_node"));
         assert!(!section_matches("fjr_plant_node", "/robot1/fjr_plant_node"));
-        assert!(section_matches("/robot1/fjr_plant_node", "/robot1/fjr_plant_node"));
-        assert!(section_matches("/*/fjr_plant_node", "/robot1/fjr_plant_node"));
+        assert!(section_matches(
+            "/robot1/fjr_plant_node",
+            "/robot1/fjr_plant_node"
+        ));
+        assert!(section_matches(
+            "/*/fjr_plant_node",
+            "/robot1/fjr_plant_node"
+        ));
         assert!(!section_matches("/*/fjr_plant_node", "/fjr_plant_node"));
-        assert!(!section_matches("/**/fjr_controller_node", "/fjr_plant_node"));
+        assert!(!section_matches(
+            "/**/fjr_controller_node",
+            "/fjr_plant_node"
+        ));
     }
 
     fn resolve(files: &[&str], overrides: &[(&str, &str)]) -> Result<ParamSet, ParamError> {
         ParamSources {
-            files: files.iter().enumerate().map(|(i, t)| (format!("f{i}.yaml"), t.to_string())).collect(),
-            overrides: overrides.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect(),
+            files: files
+                .iter()
+                .enumerate()
+                .map(|(i, t)| (format!("f{i}.yaml"), t.to_string()))
+                .collect(),
+            overrides: overrides
+                .iter()
+                .map(|(a, b)| (a.to_string(), b.to_string()))
+                .collect(),
         }
         .resolve(SPECS, "/n", &[OTHER])
     }
@@ -586,30 +761,66 @@ mod tests {
     #[test]
     fn bare_node_name_applies_only_in_root_namespace() {
         let a = "n:\n  ros__parameters:\n    rate: 500.0\n";
-        let src = ParamSources { files: vec![("a".into(), a.into())], overrides: vec![] };
+        let src = ParamSources {
+            files: vec![("a".into(), a.into())],
+            overrides: vec![],
+        };
         assert_eq!(src.resolve(SPECS, "/n", &[]).unwrap().f64("rate"), 500.0);
-        assert_eq!(src.resolve(SPECS, "/robot1/n", &[]).unwrap().f64("rate"), 1000.0);
+        assert_eq!(
+            src.resolve(SPECS, "/robot1/n", &[]).unwrap().f64("rate"),
+            1000.0
+        );
     }
 
     #[test]
     fn errors_name_parameter_value_and_rule() {
-        let e = resolve(&["/**/n:\n  ros__parameters:\n    gains:\n      k_p: [10.0, -3.0]\n"], &[]).unwrap_err();
-        assert_eq!(e.to_string(), "parameter 'gains.k_p[1]' = -3.0: must be finite and > 0");
-        let e = resolve(&["/**/n:\n  ros__parameters:\n    gains:\n      k_p: [1.0]\n"], &[]).unwrap_err();
-        assert_eq!(e.to_string(), "parameter 'gains.k_p' = [1.0]: expected 2 values, got 1");
+        let e = resolve(
+            &["/**/n:\n  ros__parameters:\n    gains:\n      k_p: [10.0, -3.0]\n"],
+            &[],
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "parameter 'gains.k_p[1]' = -3.0: must be finite and > 0"
+        );
+        let e = resolve(
+            &["/**/n:\n  ros__parameters:\n    gains:\n      k_p: [1.0]\n"],
+            &[],
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "parameter 'gains.k_p' = [1.0]: expected 2 values, got 1"
+        );
         let e = resolve(&["/**/n:\n  ros__parameters:\n    rate: fast\n"], &[]).unwrap_err();
-        assert_eq!(e.to_string(), "parameter 'rate' = \"fast\": expected double, got string");
+        assert_eq!(
+            e.to_string(),
+            "parameter 'rate' = \"fast\": expected double, got string"
+        );
         let e = resolve(&["/**/n:\n  ros__parameters:\n    rate: .nan\n"], &[]).unwrap_err();
-        assert_eq!(e.to_string(), "parameter 'rate' = NaN: must be finite and > 0");
+        assert_eq!(
+            e.to_string(),
+            "parameter 'rate' = NaN: must be finite and > 0"
+        );
         let e = resolve(&["/**/n:\n  ros__parameters:\n    rat: 3.0\n"], &[]).unwrap_err();
         assert!(matches!(e, ParamError::Unknown { .. }), "{e}");
         let e = resolve(&[], &[("law", "magic")]).unwrap_err();
-        assert_eq!(e.to_string(), "parameter 'law' = \"magic\": must be one of unified, motor_pd");
+        assert_eq!(
+            e.to_string(),
+            "parameter 'law' = \"magic\": must be one of unified, motor_pd"
+        );
         let e = resolve(&[], &[("substeps", "0")]).unwrap_err();
-        assert_eq!(e.to_string(), "parameter 'substeps' = 0: must be an integer >= 1");
+        assert_eq!(
+            e.to_string(),
+            "parameter 'substeps' = 0: must be an integer >= 1"
+        );
         let e = resolve(&["/**/n:\n  params:\n    rate: 3.0\n"], &[]).unwrap_err();
         assert!(e.to_string().contains("only `ros__parameters`"), "{e}");
-        let e = resolve(&["/**/n:\n  ros__parameters:\n    gains: {k_p: [1, true]}\n"], &[]).unwrap_err();
+        let e = resolve(
+            &["/**/n:\n  ros__parameters:\n    gains: {k_p: [1, true]}\n"],
+            &[],
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("gains.k_p"), "{e}");
     }
 

@@ -86,7 +86,13 @@ impl Plant {
 
     /// Advances one control period `dt` from time `t` with `tau` held constant and the tip force
     /// given as a function of time (evaluated at every RK4 stage, so force ramps are resolved).
-    pub fn step(&mut self, t: f64, dt: f64, tau: &Vector2<f64>, f_e: &impl Fn(f64) -> Vector2<f64>) {
+    pub fn step(
+        &mut self,
+        t: f64,
+        dt: f64,
+        tau: &Vector2<f64>,
+        f_e: &impl Fn(f64) -> Vector2<f64>,
+    ) {
         let n = self.cfg.substeps.max(1);
         let h = dt / n as f64;
         let mut f = |ts: f64, x: &FjrState| self.derivative(x, tau, &f_e(ts));
@@ -105,7 +111,9 @@ impl Plant {
 
     /// Spring torque K(θ − q), what joint torque sensors report.
     pub fn spring_torque(&self) -> Vector2<f64> {
-        self.cfg.model.spring_torque(&self.state.q, &self.state.theta)
+        self.cfg
+            .model
+            .spring_torque(&self.state.q, &self.state.theta)
     }
 }
 
@@ -119,7 +127,12 @@ mod tests {
         PlantConfig {
             model,
             substeps: 4,
-            initial: FjrState { q, dq: q, theta: model.equilibrium_motor_position(&q), dtheta: q },
+            initial: FjrState {
+                q,
+                dq: q,
+                theta: model.equilibrium_motor_position(&q),
+                dtheta: q,
+            },
             joint_limits: None,
         }
     }
@@ -139,20 +152,30 @@ mod tests {
         // With zero motor torque the arm sags under gravity: q₁ must decrease.
         let mut p = Plant::new(cfg());
         for k in 0..200 {
-            p.step(k as f64 * 1e-3, 1e-3, &Vector2::zeros(), &|_| Vector2::zeros());
+            p.step(k as f64 * 1e-3, 1e-3, &Vector2::zeros(), &|_| {
+                Vector2::zeros()
+            });
         }
         assert!(p.state().q.x < -1e-3);
     }
 
     #[test]
     fn end_stop_pushes_back() {
-        let lim = JointLimits { lower: Vector2::new(-1.0, -1.0), upper: Vector2::new(1.0, 1.0), stiffness: 1e3, damping: 10.0 };
+        let lim = JointLimits {
+            lower: Vector2::new(-1.0, -1.0),
+            upper: Vector2::new(1.0, 1.0),
+            stiffness: 1e3,
+            damping: 10.0,
+        };
         let t = lim.torque(&Vector2::new(1.1, -1.2), &Vector2::new(0.5, 0.0));
         assert!(t.x < 0.0 && t.y > 0.0);
         // Moving out of contact quickly: the damper must not pull the link into the stop.
         let t = lim.torque(&Vector2::new(1.01, 0.0), &Vector2::new(-50.0, 0.0));
         assert_eq!(t.x, 0.0);
-        assert_eq!(lim.torque(&Vector2::new(0.5, 0.0), &Vector2::new(3.0, 0.0)), Vector2::zeros());
+        assert_eq!(
+            lim.torque(&Vector2::new(0.5, 0.0), &Vector2::new(3.0, 0.0)),
+            Vector2::zeros()
+        );
     }
 
     #[test]
@@ -164,7 +187,9 @@ mod tests {
             c.substeps = n;
             let mut p = Plant::new(c);
             for k in 0..500 {
-                p.step(k as f64 * 1e-3, 1e-3, &Vector2::new(5.0, -2.0), &|t| Vector2::new(t, -t));
+                p.step(k as f64 * 1e-3, 1e-3, &Vector2::new(5.0, -2.0), &|t| {
+                    Vector2::new(t, -t)
+                });
             }
             *p.state()
         };

@@ -29,12 +29,34 @@ impl Scenario {
     /// Builds a scenario from both nodes' parameters.
     pub fn from_params(p: &ScenarioParams, duration: f64) -> Result<Self, ParamError> {
         let (plant, events) = plant_config(&p.plant)?;
-        Ok(Self { plant, events, controller: controller_config(&p.controller)?, duration })
+        Ok(Self {
+            plant,
+            events,
+            controller: controller_config(&p.controller)?,
+            duration,
+        })
     }
 
     /// Number of control periods.
     pub fn steps(&self) -> usize {
         (self.duration / self.controller.dt).round() as usize
+    }
+
+    /// The metrics of a run of this scenario.
+    pub fn metrics(
+        &self,
+        samples: &[Sample],
+        divergence: Option<&Divergence>,
+    ) -> crate::metrics::Metrics {
+        crate::metrics::compute(
+            samples,
+            divergence,
+            self.plant.initial.q,
+            self.controller.q_d,
+            self.controller.radius,
+            self.events.events.iter().map(|e| e.start).reduce(f64::min),
+            |t| self.events.active(t),
+        )
     }
 }
 
@@ -75,11 +97,15 @@ pub fn check_divergence(s: &Sample) -> Option<String> {
     }
     let v = s.state.dq.amax().max(s.state.dtheta.amax());
     if v > RUNAWAY_VELOCITY {
-        return Some(format!("runaway velocity {v:.3e} rad/s (> {RUNAWAY_VELOCITY:e})"));
+        return Some(format!(
+            "runaway velocity {v:.3e} rad/s (> {RUNAWAY_VELOCITY:e})"
+        ));
     }
     let tau = s.out.tau.amax();
     if tau > RUNAWAY_TORQUE {
-        return Some(format!("runaway torque {tau:.3e} N·m (> {RUNAWAY_TORQUE:e})"));
+        return Some(format!(
+            "runaway torque {tau:.3e} N·m (> {RUNAWAY_TORQUE:e})"
+        ));
     }
     None
 }
@@ -94,9 +120,20 @@ pub fn run(sc: &Scenario, mut record: impl FnMut(&Sample)) -> Option<Divergence>
         let t = k as f64 * dt;
         let x = *plant.state();
         let f_e = force(t);
-        let m = Measurement { q: x.q, dq: x.dq, theta: x.theta, dtheta: x.dtheta, f_e };
+        let m = Measurement {
+            q: x.q,
+            dq: x.dq,
+            theta: x.theta,
+            dtheta: x.dtheta,
+            f_e,
+        };
         let out = ctrl.update(&m);
-        let s = Sample { t, state: x, f_e, out };
+        let s = Sample {
+            t,
+            state: x,
+            f_e,
+            out,
+        };
         record(&s);
         if let Some(reason) = check_divergence(&s) {
             return Some(Divergence { t, reason });

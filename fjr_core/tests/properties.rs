@@ -12,14 +12,22 @@ fn v2(r: f64) -> impl Strategy<Value = Vector2<f64>> {
 }
 
 fn params() -> impl Strategy<Value = FjrParams> {
-    (0.1..2.0f64, 0.1..2.0f64, 0.1..5.0f64, 0.1..5.0f64, 0.01..1.0f64, 0.01..1.0f64).prop_map(|(l1, l2, m1, m2, i1, i2)| {
-        let mut p = FjrParams::paper();
-        p.link_length = Vector2::new(l1, l2);
-        p.com_distance = Vector2::new(l1 * 0.4, l2 * 0.6);
-        p.link_mass = Vector2::new(m1, m2);
-        p.link_inertia = Vector2::new(i1, i2);
-        p
-    })
+    (
+        0.1..2.0f64,
+        0.1..2.0f64,
+        0.1..5.0f64,
+        0.1..5.0f64,
+        0.01..1.0f64,
+        0.01..1.0f64,
+    )
+        .prop_map(|(l1, l2, m1, m2, i1, i2)| {
+            let mut p = FjrParams::paper();
+            p.link_length = Vector2::new(l1, l2);
+            p.com_distance = Vector2::new(l1 * 0.4, l2 * 0.6);
+            p.link_mass = Vector2::new(m1, m2);
+            p.link_inertia = Vector2::new(i1, i2);
+            p
+        })
 }
 
 proptest! {

@@ -2,7 +2,7 @@
 
 use fjr_core::config::ScenarioParams;
 use fjr_core::controller::Mode;
-use fjr_core::metrics::{self, Metrics};
+use fjr_core::metrics::Metrics;
 use fjr_core::params::ParamSources;
 use fjr_core::sim::{self, Sample, Scenario};
 use std::path::PathBuf;
@@ -13,9 +13,16 @@ fn config_dir() -> PathBuf {
 
 fn scenario(overlays: &[&str], overrides: &[(&str, &str)], duration: f64) -> Scenario {
     let mut files = vec![config_dir().join("paper.yaml")];
-    files.extend(overlays.iter().map(|o| config_dir().join("scenarios").join(format!("{o}.yaml"))));
+    files.extend(
+        overlays
+            .iter()
+            .map(|o| config_dir().join("scenarios").join(format!("{o}.yaml"))),
+    );
     let mut src = ParamSources::from_files(&files).unwrap();
-    src.overrides = overrides.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect();
+    src.overrides = overrides
+        .iter()
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect();
     // Overrides here are controller parameters; resolve the plant from the files alone.
     let plain = ParamSources::from_files(&files).unwrap();
     let p = ScenarioParams::resolve_each(&plain, &src, "/").unwrap();
@@ -24,15 +31,7 @@ fn scenario(overlays: &[&str], overrides: &[(&str, &str)], duration: f64) -> Sce
 
 fn run(sc: &Scenario) -> (Vec<Sample>, Metrics) {
     let (samples, div) = sim::run_collect(sc);
-    let m = metrics::compute(
-        &samples,
-        div.as_ref(),
-        sc.plant.initial.q,
-        sc.controller.q_d,
-        sc.controller.radius,
-        sc.events.events.iter().map(|e| e.start).reduce(f64::min),
-        |t| sc.events.active(t),
-    );
+    let m = sc.metrics(&samples, div.as_ref());
     (samples, m)
 }
 
@@ -42,7 +41,11 @@ fn oscillations(samples: &[Sample]) -> usize {
         .map(|i| {
             samples
                 .windows(2)
-                .filter(|w| w[0].t > 0.5 && (w[0].state.dq[i] > 1e-3) != (w[1].state.dq[i] > 1e-3) && w[1].state.dq[i].abs() > 1e-3)
+                .filter(|w| {
+                    w[0].t > 0.5
+                        && (w[0].state.dq[i] > 1e-3) != (w[1].state.dq[i] > 1e-3)
+                        && w[1].state.dq[i].abs() > 1e-3
+                })
                 .count()
         })
         .sum()
@@ -53,9 +56,16 @@ fn regulation_settles_inside_two_percent_in_under_four_seconds() {
     let (_, m) = run(&scenario(&["regulation"], &[], 10.0));
     assert!(m.diverged.is_none(), "{:?}", m.diverged);
     for i in 0..2 {
-        let ts = m.settling_time[i].unwrap_or_else(|| panic!("joint {} never settled: {}", i + 1, m.table()));
+        let ts = m.settling_time[i]
+            .unwrap_or_else(|| panic!("joint {} never settled: {}", i + 1, m.table()));
         assert!(ts < 4.0, "joint {} settles at {ts} s\n{}", i + 1, m.table());
-        assert!(m.final_error[i] < 1e-3, "joint {} final error {}\n{}", i + 1, m.final_error[i], m.table());
+        assert!(
+            m.final_error[i] < 1e-3,
+            "joint {} final error {}\n{}",
+            i + 1,
+            m.final_error[i],
+            m.table()
+        );
     }
 }
 
@@ -65,11 +75,28 @@ fn without_s_the_links_oscillate_more_and_settle_later() {
     let (no_s, m_n) = run(&scenario(&["no_s"], &[], 10.0));
     assert!(m_n.diverged.is_none());
     for i in 0..2 {
-        assert!(m_n.overshoot_pct[i] > 2.0 * m_s.overshoot_pct[i], "overshoot {:?} vs {:?}", m_n.overshoot_pct, m_s.overshoot_pct);
-        let (a, b) = (m_s.settling_time[i].unwrap(), m_n.settling_time[i].unwrap_or(f64::INFINITY));
-        assert!(b > a + 1.0, "joint {}: settling without s {b} s, with s {a} s", i + 1);
+        assert!(
+            m_n.overshoot_pct[i] > 2.0 * m_s.overshoot_pct[i],
+            "overshoot {:?} vs {:?}",
+            m_n.overshoot_pct,
+            m_s.overshoot_pct
+        );
+        let (a, b) = (
+            m_s.settling_time[i].unwrap(),
+            m_n.settling_time[i].unwrap_or(f64::INFINITY),
+        );
+        assert!(
+            b > a + 1.0,
+            "joint {}: settling without s {b} s, with s {a} s",
+            i + 1
+        );
     }
-    assert!(oscillations(&no_s) > oscillations(&with_s), "{} vs {}", oscillations(&no_s), oscillations(&with_s));
+    assert!(
+        oscillations(&no_s) > oscillations(&with_s),
+        "{} vs {}",
+        oscillations(&no_s),
+        oscillations(&with_s)
+    );
 }
 
 #[test]
@@ -78,7 +105,10 @@ fn fig4_small_s_overshoots_more_large_s_overshoots_least() {
     let (_, tuned) = run(&scenario(&["regulation"], &[], 10.0));
     let (_, large) = run(&scenario(&["large_s"], &[], 10.0));
     for i in 0..2 {
-        assert!(small.overshoot_pct[i] > tuned.overshoot_pct[i] && tuned.overshoot_pct[i] > large.overshoot_pct[i]);
+        assert!(
+            small.overshoot_pct[i] > tuned.overshoot_pct[i]
+                && tuned.overshoot_pct[i] > large.overshoot_pct[i]
+        );
         assert!(small.settling_time[i].unwrap() > tuned.settling_time[i].unwrap());
     }
 }
@@ -90,21 +120,49 @@ fn compliance_event_switches_modes_promptly_and_returns() {
     assert!(m.diverged.is_none(), "{:?}", m.diverged);
     let exceed = m.force_first_exceeds_radius.unwrap();
     let below = m.omega_first_below_half.unwrap();
-    assert!(below >= exceed && below - exceed <= 0.1, "ω < 0.5 at {below}, force > R at {exceed}");
+    assert!(
+        below >= exceed && below - exceed <= 0.1,
+        "ω < 0.5 at {below}, force > R at {exceed}"
+    );
     let inside = m.force_last_back_inside.unwrap();
     let above = m.omega_last_above_half.unwrap();
-    assert!(above >= inside && above - inside <= 0.1, "ω > 0.5 at {above}, force back at {inside}");
+    assert!(
+        above >= inside && above - inside <= 0.1,
+        "ω > 0.5 at {above}, force back at {inside}"
+    );
     // Compliance mode is reached and left.
     let tr = sim::transitions(&samples);
-    let comp = tr.iter().position(|(_, m)| *m == Mode::Compliance).expect("never compliant");
-    assert!(tr[comp + 1..].iter().any(|(_, m)| *m == Mode::VibrationSuppression), "{tr:?}");
+    let comp = tr
+        .iter()
+        .position(|(_, m)| *m == Mode::Compliance)
+        .expect("never compliant");
+    assert!(
+        tr[comp + 1..]
+            .iter()
+            .any(|(_, m)| *m == Mode::VibrationSuppression),
+        "{tr:?}"
+    );
     // Pushed away during the event, back towards q_d after it.
-    let before = samples.iter().find(|s| s.t >= 6.99).map(|s| (s.state.q - sc.controller.q_d).norm()).unwrap();
+    let before = samples
+        .iter()
+        .find(|s| s.t >= 6.99)
+        .map(|s| (s.state.q - sc.controller.q_d).norm())
+        .unwrap();
     let excursion = m.max_excursion_during_events.unwrap();
-    assert!(excursion > 0.2 && excursion > 50.0 * before, "excursion {excursion}, before {before}");
-    let after = samples.iter().filter(|s| s.t > 8.5).map(|s| (s.state.q - sc.controller.q_d).norm());
+    assert!(
+        excursion > 0.2 && excursion > 50.0 * before,
+        "excursion {excursion}, before {before}"
+    );
+    let after = samples
+        .iter()
+        .filter(|s| s.t > 8.5)
+        .map(|s| (s.state.q - sc.controller.q_d).norm());
     let peak_after = after.clone().fold(0.0, f64::max);
-    assert!(m.final_error_norm < 0.05 * peak_after.max(excursion), "final {} peak {peak_after}", m.final_error_norm);
+    assert!(
+        m.final_error_norm < 0.05 * peak_after.max(excursion),
+        "final {} peak {peak_after}",
+        m.final_error_norm
+    );
     assert!(samples.iter().all(|s| s.out.tau.amax() <= 30.0 + 1e-12));
 }
 
@@ -120,13 +178,20 @@ fn paper_literal_diverges_immediately_as_the_notes_predict() {
 fn paper_literal_with_filtered_derivative_diverges_at_reengagement() {
     // Only the derivative filter added: the run survives regulation and compliance, then blows up when
     // ω returns to 1 just before t₂ = 8.5 s (θ_d jumps; K_θλ_o e_o makes kN·m torques).
-    let (_, m) = run(&scenario(&["paper_literal"], &[("derivative_filter.time_constant", "0.005")], 12.0));
+    let (_, m) = run(&scenario(
+        &["paper_literal"],
+        &[("derivative_filter.time_constant", "0.005")],
+        12.0,
+    ));
     let t = m.diverged_at.expect("must diverge at re-engagement");
     assert!((8.3..8.7).contains(&t), "diverged at {t}");
     // Adding only the torque limit keeps it bounded.
     let (_, m) = run(&scenario(
         &["paper_literal"],
-        &[("derivative_filter.time_constant", "0.005"), ("torque_limit.enabled", "true")],
+        &[
+            ("derivative_filter.time_constant", "0.005"),
+            ("torque_limit.enabled", "true"),
+        ],
         12.0,
     ));
     assert!(m.diverged.is_none(), "{:?}", m.diverged);
@@ -134,8 +199,19 @@ fn paper_literal_with_filtered_derivative_diverges_at_reengagement() {
 
 #[test]
 fn observer_started_at_motor_position_blows_up() {
-    let (_, m) = run(&scenario(&["paper_literal"], &[("derivative_filter.time_constant", "0.005"), ("observer.init", "motor_position")], 2.0));
-    assert!(m.diverged_at.map_or(false, |t| t < 0.5), "{:?}", m.diverged_at);
+    let (_, m) = run(&scenario(
+        &["paper_literal"],
+        &[
+            ("derivative_filter.time_constant", "0.005"),
+            ("observer.init", "motor_position"),
+        ],
+        2.0,
+    ));
+    assert!(
+        m.diverged_at.is_some_and(|t| t < 0.5),
+        "{:?}",
+        m.diverged_at
+    );
 }
 
 #[test]
@@ -147,20 +223,43 @@ fn motor_pd_baseline_regulates_without_compliance() {
     // The PD ignores the force region: it resists the push, so the excursion is far smaller than
     // the unified controller's compliant one.
     let (_, unified) = run(&scenario(&[], &[], 12.0));
-    assert!(m.max_excursion_during_events.unwrap() < 0.25 * unified.max_excursion_during_events.unwrap());
+    assert!(
+        m.max_excursion_during_events.unwrap()
+            < 0.25 * unified.max_excursion_during_events.unwrap()
+    );
 }
 
 #[test]
 fn mis_estimated_gravity_sags_but_stays_bounded() {
     // Zero initial gravity estimates: Γ_q = 5e-4 is too small to learn them in 10 s, so the links sag
     // (paper-notes); the loop must stay bounded and the error must be much larger than with nominal.
-    let (_, zero) = run(&scenario(&["regulation"], &[("estimates.p_q", "[0.0, 0.0, 0.0]")], 10.0));
+    let (_, zero) = run(&scenario(
+        &["regulation"],
+        &[("estimates.p_q", "[0.0, 0.0, 0.0]")],
+        10.0,
+    ));
     assert!(zero.diverged.is_none(), "{:?}", zero.diverged);
     let (_, nominal) = run(&scenario(&["regulation"], &[], 10.0));
-    assert!(zero.final_error_norm > 20.0 * nominal.final_error_norm, "{} vs {}", zero.final_error_norm, nominal.final_error_norm);
+    assert!(
+        zero.final_error_norm > 20.0 * nominal.final_error_norm,
+        "{} vs {}",
+        zero.final_error_norm,
+        nominal.final_error_norm
+    );
     // 20 % inertia mis-estimates on the motor side: still converges.
-    let (_, b) = run(&scenario(&["regulation"], &[("estimates.p_theta", "[1.2, 1.8, 0.1, 0.3]"), ("estimates.p_theta_o", "[1.8, 1.8, 0.1, 0.3]")], 10.0));
-    assert!(b.diverged.is_none() && b.final_error_norm < 1e-2, "{}", b.table());
+    let (_, b) = run(&scenario(
+        &["regulation"],
+        &[
+            ("estimates.p_theta", "[1.2, 1.8, 0.1, 0.3]"),
+            ("estimates.p_theta_o", "[1.8, 1.8, 0.1, 0.3]"),
+        ],
+        10.0,
+    ));
+    assert!(
+        b.diverged.is_none() && b.final_error_norm < 1e-2,
+        "{}",
+        b.table()
+    );
 }
 
 #[test]
@@ -178,7 +277,10 @@ fn identical_runs_are_bit_for_bit_equal() {
 fn controller_rates_agree_once_the_derivative_is_filtered() {
     // 1 kHz and 2 kHz controllers give nearly the same regulation trajectory.
     let at = |rate: &str| {
-        let files = [config_dir().join("paper.yaml"), config_dir().join("scenarios/regulation.yaml")];
+        let files = [
+            config_dir().join("paper.yaml"),
+            config_dir().join("scenarios/regulation.yaml"),
+        ];
         let mut src = ParamSources::from_files(&files).unwrap();
         src.overrides = vec![("control_rate".into(), rate.into())];
         let p = ScenarioParams::resolve(&src, "/").unwrap();
@@ -199,7 +301,8 @@ fn every_shipped_yaml_parses_for_both_nodes_and_in_a_namespace() {
     for f in &files[1..] {
         for ns in ["/", "/robot1"] {
             let src = ParamSources::from_files(&[files[0].clone(), f.clone()]).unwrap();
-            let p = ScenarioParams::resolve(&src, ns).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            let p = ScenarioParams::resolve(&src, ns)
+                .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
             Scenario::from_params(&p, 1.0).unwrap();
         }
     }

@@ -41,7 +41,11 @@ impl Settings {
             "zero_torque" => SafeAction::ZeroTorque,
             _ => SafeAction::Brake,
         };
-        Self { wrench_cmd_timeout: p.f64("wrench_cmd_timeout"), watchdog_timeout: p.f64("watchdog.timeout"), safe_action }
+        Self {
+            wrench_cmd_timeout: p.f64("wrench_cmd_timeout"),
+            watchdog_timeout: p.f64("watchdog.timeout"),
+            safe_action,
+        }
     }
 }
 
@@ -236,7 +240,11 @@ impl PlantLogic {
             (Phase::Running, _) => (self.command.map_or(Vector2::zeros(), |c| c.0), false),
             (Phase::WaitingForController, _) | (Phase::Watchdog, SafeAction::Brake) => {
                 // A brake holds the rotor: the torque that keeps θ̈ = 0 at θ̇ = 0 is the spring torque.
-                (model.spring_torque(&x.q, &x.theta) + model.motor_damping.component_mul(&x.dtheta), true)
+                (
+                    model.spring_torque(&x.q, &x.theta)
+                        + model.motor_damping.component_mul(&x.dtheta),
+                    true,
+                )
             }
             (Phase::Watchdog, SafeAction::Damping(d)) => (-d.component_mul(&x.dtheta), false),
             (Phase::Watchdog, SafeAction::ZeroTorque) => (Vector2::zeros(), false),
@@ -244,7 +252,13 @@ impl PlantLogic {
         let t = self.t();
         let dt = self.dt;
         let (events, released) = (&self.events, phase != Phase::WaitingForController);
-        let f = |ts: f64| if released { events.force_at(ts) + inj } else { inj };
+        let f = |ts: f64| {
+            if released {
+                events.force_at(ts) + inj
+            } else {
+                inj
+            }
+        };
         self.plant.step(t, dt, &tau, &f);
         if brake {
             self.plant.hold_motors(self.brake_theta);
@@ -265,7 +279,13 @@ mod tests {
 
     fn logic() -> PlantLogic {
         let mut p = ParamSet::defaults(PLANT_PARAMS);
-        for (n, v) in [("force_events.start", 0.5), ("force_events.end", 1.0), ("force_events.ramp", 0.0), ("force_events.fx", 3.0), ("force_events.fy", 0.0)] {
+        for (n, v) in [
+            ("force_events.start", 0.5),
+            ("force_events.end", 1.0),
+            ("force_events.ramp", 0.0),
+            ("force_events.fx", 3.0),
+            ("force_events.fy", 0.0),
+        ] {
             p.set(n, &ParamValue::DoubleArray(vec![v])).unwrap();
         }
         PlantLogic::new(&p).unwrap()
@@ -280,7 +300,11 @@ mod tests {
             assert_eq!(a.phase, Phase::WaitingForController);
         }
         assert_eq!(l.k(), 0);
-        assert!((l.plant().state().q - x0.q).norm() < 1e-9, "{:?}", l.plant().state());
+        assert!(
+            (l.plant().state().q - x0.q).norm() < 1e-9,
+            "{:?}",
+            l.plant().state()
+        );
         // The scheduled event (0.5–1.0 s scenario time) has not fired although 2 s passed.
         assert_eq!(l.measured_force(2.0), Vector2::zeros());
         l.command(Vector2::new(1.0, 2.0), 2.0);
@@ -304,7 +328,10 @@ mod tests {
         for i in 0..500 {
             l.step(0.2 + i as f64 * 1e-3);
         }
-        assert!((l.plant().state().theta - theta).norm() < 1e-9, "brake holds the motors");
+        assert!(
+            (l.plant().state().theta - theta).norm() < 1e-9,
+            "brake holds the motors"
+        );
         l.command(hold, 0.8);
         assert_eq!(l.step(0.8).phase, Phase::Running);
     }

@@ -4,13 +4,20 @@ use fjr_plant_node::node::{resolve_params, PlantNode};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    fjr_ros::cli::run_node_main(fjr_core::config::PLANT_NODE, resolve_params, |ctx, id, params, stop| async move {
-        let node = PlantNode::new(&ctx, id, params)?;
-        let s = node.run(stop, None).await?;
-        log::info!(
-            "stopped at t = {:.3} s after {} steps ({} commands, {} rejected)",
-            s.t, s.counters.steps, s.counters.commands, s.counters.rejected_commands
-        );
-        Ok(())
-    })
+    fjr_ros::cli::run_node_main(
+        fjr_core::config::PLANT_NODE,
+        resolve_params,
+        |ctx, id, params, stop| async move {
+            let node = PlantNode::new(&ctx, id, params)?;
+            let s = node.run(stop, None).await?;
+            log::info!(
+                "stopped at t = {:.3} s after {} steps ({} commands, {} rejected)",
+                s.t,
+                s.counters.steps,
+                s.counters.commands,
+                s.counters.rejected_commands
+            );
+            Ok(())
+        },
+    )
 }

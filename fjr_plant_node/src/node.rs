@@ -6,7 +6,9 @@ use fjr_core::config::{plant_config, CONTROLLER_PARAMS, PLANT_NODE, PLANT_PARAMS
 use fjr_core::nalgebra::Vector2;
 use fjr_core::params::{ParamError, ParamSet};
 use fjr_msgs::convert::{joint_state, joint_state_effort, wrench_force, wrench_stamped};
-use fjr_msgs::{DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, Time, WrenchStamped};
+use fjr_msgs::{
+    DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, Time, WrenchStamped,
+};
 use fjr_ros::context::state_qos;
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
@@ -29,10 +31,11 @@ fn check(p: &ParamSet) -> Result<(), ParamError> {
 }
 
 /// Resolves the plant's parameters from its command line (params files, then `-p`).
-pub fn resolve_params(args: &fjr_ros::ros_args::RosArgs, id: &NodeIdentity) -> Result<ParamSet, ParamError> {
-    let p = node_params::resolve_from_args(args, PLANT_PARAMS, &id.fully_qualified_name(), &[CONTROLLER_PARAMS])?;
-    check(&p)?;
-    Ok(p)
+pub fn resolve_params(
+    args: &fjr_ros::ros_args::RosArgs,
+    id: &NodeIdentity,
+) -> Result<ParamSet, ParamError> {
+    node_params::resolve_checked(args, id, PLANT_PARAMS, &[CONTROLLER_PARAMS], check)
 }
 
 /// What a finished run reports.
@@ -92,14 +95,24 @@ impl PlantNode {
         let sim_time = lockstep || follow_clock;
         let diag_period = params.f64("diagnostics_period");
         let (opts, live, param_rx) = node_params::declare(params, check)?;
-        let mut node = ctx.new_node(id.node_name()?, opts.enable_rosout(true)).context("creating the plant node")?;
+        let mut node = ctx
+            .new_node(id.node_name()?, opts.enable_rosout(true))
+            .context("creating the plant node")?;
         let q = state_qos();
         let joint_pub = topics::publisher(&mut node, &id, "joint_states", &q)?;
         let motor_pub = topics::publisher(&mut node, &id, "motor_states", &q)?;
         let wrench_pub = topics::publisher(&mut node, &id, "fjr/wrench", &q)?;
         let diag_pub = topics::publisher(&mut node, &id, "/diagnostics", &q)?;
-        let clock = if lockstep { Some(ClockPublisher::new(&mut node, &id)?) } else { None };
-        let clock_follower = if follow_clock { Some(ClockFollower::new(&mut node, &id)?) } else { None };
+        let clock = if lockstep {
+            Some(ClockPublisher::new(&mut node, &id)?)
+        } else {
+            None
+        };
+        let clock_follower = if follow_clock {
+            Some(ClockFollower::new(&mut node, &id)?)
+        } else {
+            None
+        };
         let torque_sub = topics::subscription(&mut node, &id, "fjr/torque_cmd", &q)?;
         let wrench_sub = topics::subscription(&mut node, &id, "fjr/wrench_cmd", &q)?;
         Ok(Self {
@@ -124,13 +137,21 @@ impl PlantNode {
     }
 
     /// Runs until `stop` turns true or the scenario time reaches `max_time`.
-    pub async fn run(mut self, mut stop: watch::Receiver<bool>, max_time: Option<f64>) -> Result<PlantSummary> {
+    pub async fn run(
+        mut self,
+        mut stop: watch::Receiver<bool>,
+        max_time: Option<f64>,
+    ) -> Result<PlantSummary> {
         let spinner = self.node.spinner().context("starting the spinner")?;
         let spin = tokio::spawn(spinner.spin());
         log::info!(
             "{}: {} mode at {} Hz; motors braked until the first command on {}",
             self.id.fully_qualified_name(),
-            if self.lockstep { "lockstep" } else { "realtime" },
+            if self.lockstep {
+                "lockstep"
+            } else {
+                "realtime"
+            },
             1.0 / self.logic.dt(),
             self.id.resolve("fjr/torque_cmd").unwrap_or_default()
         );
@@ -142,10 +163,12 @@ impl PlantNode {
             let (tx, rx) = tokio::sync::oneshot::channel();
             let stop2 = stop.clone();
             let mut me = self;
-            std::thread::Builder::new().name("fjr-plant-loop".into()).spawn(move || {
-                let r = me.run_realtime(&stop2, max_time);
-                let _ = tx.send((r, me));
-            })?;
+            std::thread::Builder::new()
+                .name("fjr-plant-loop".into())
+                .spawn(move || {
+                    let r = me.run_realtime(&stop2, max_time);
+                    let _ = tx.send((r, me));
+                })?;
             let (r, node) = rx.await.context("plant loop thread ended")?;
             self = node;
             r
@@ -169,10 +192,18 @@ impl PlantNode {
         let spring = self.logic.plant().spring_torque();
         let f = self.logic.measured_force(now);
         let ok = [
-            self.joint_pub.publish(joint_state(stamp, &x.q, &x.dq, &spring)).is_ok(),
-            self.motor_pub.publish(joint_state(stamp, &x.theta, &x.dtheta, tau)).is_ok(),
-            self.wrench_pub.publish(wrench_stamped(stamp, BASE_FRAME, &f)).is_ok(),
-            self.clock.as_ref().map_or(true, |c| c.publish(stamp).is_ok()),
+            self.joint_pub
+                .publish(joint_state(stamp, &x.q, &x.dq, &spring))
+                .is_ok(),
+            self.motor_pub
+                .publish(joint_state(stamp, &x.theta, &x.dtheta, tau))
+                .is_ok(),
+            self.wrench_pub
+                .publish(wrench_stamped(stamp, BASE_FRAME, &f))
+                .is_ok(),
+            self.clock
+                .as_ref()
+                .map_or(true, |c| c.publish(stamp).is_ok()),
         ];
         self.stats.failed_publishes += ok.iter().filter(|o| !**o).count() as u64;
     }
@@ -182,7 +213,11 @@ impl PlantNode {
         while let Ok(name) = self.param_rx.try_recv() {
             let p = self.live.snapshot();
             self.logic.set_settings(Settings::from_params(&p));
-            log::info!("{}: parameter '{name}' set to {}", self.id.fully_qualified_name(), p.get(&name));
+            log::info!(
+                "{}: parameter '{name}' set to {}",
+                self.id.fully_qualified_name(),
+                p.get(&name)
+            );
         }
         let mut newest = None;
         loop {
@@ -194,7 +229,11 @@ impl PlantNode {
                     }
                     Err(e) => {
                         self.logic.reject_command();
-                        log_rejected("torque command", &e, self.logic.counters().rejected_commands);
+                        log_rejected(
+                            "torque command",
+                            &e,
+                            self.logic.counters().rejected_commands,
+                        );
                     }
                 },
                 Ok(None) => break,
@@ -210,7 +249,11 @@ impl PlantNode {
                     Ok(f) => self.logic.inject_wrench(f, now),
                     Err(e) => {
                         self.logic.reject_wrench();
-                        log_rejected("injected wrench", &e, self.logic.counters().rejected_wrenches);
+                        log_rejected(
+                            "injected wrench",
+                            &e,
+                            self.logic.counters().rejected_wrenches,
+                        );
                     }
                 },
                 Ok(None) => break,
@@ -223,7 +266,11 @@ impl PlantNode {
         newest
     }
 
-    fn run_realtime(&mut self, stop: &watch::Receiver<bool>, max_time: Option<f64>) -> Result<PlantSummary> {
+    fn run_realtime(
+        &mut self,
+        stop: &watch::Receiver<bool>,
+        max_time: Option<f64>,
+    ) -> Result<PlantSummary> {
         let dt = self.logic.dt();
         let period = Duration::from_secs_f64(dt);
         let start = Instant::now();
@@ -259,7 +306,11 @@ impl PlantNode {
         Ok(self.summary())
     }
 
-    async fn run_lockstep(&mut self, stop: &mut watch::Receiver<bool>, max_time: Option<f64>) -> Result<PlantSummary> {
+    async fn run_lockstep(
+        &mut self,
+        stop: &mut watch::Receiver<bool>,
+        max_time: Option<f64>,
+    ) -> Result<PlantSummary> {
         let wall = Instant::now();
         let mut next_diag = 0.0;
         let mut last_phase = self.logic.phase();
@@ -297,7 +348,11 @@ impl PlantNode {
                         Ok(_) => self.stats.late_commands += 1,
                         Err(e) => {
                             self.logic.reject_command();
-                            log_rejected("torque command", &e, self.logic.counters().rejected_commands);
+                            log_rejected(
+                                "torque command",
+                                &e,
+                                self.logic.counters().rejected_commands,
+                            );
                         }
                     },
                     Some(Err(e)) => {
@@ -311,7 +366,11 @@ impl PlantNode {
                         self.publish_state(stamp, self.logic.t(), &tau);
                         let since = *self.stats.waiting_since.get_or_insert(now_wall);
                         if self.logic.phase() == Phase::Running && now_wall - since > watchdog {
-                            log::warn!("{}: no torque command for {:.2} s: time stopped, waiting", self.id.fully_qualified_name(), now_wall - since);
+                            log::warn!(
+                                "{}: no torque command for {:.2} s: time stopped, waiting",
+                                self.id.fully_qualified_name(),
+                                now_wall - since
+                            );
                             self.stats.waiting_since = Some(now_wall);
                         }
                     }
@@ -329,16 +388,25 @@ impl PlantNode {
 
     /// use_sim_time in realtime mode: one control period per `dt` of the external /clock (several if
     /// the clock jumps, none while it stands still); stamps are the /clock time.
-    async fn run_following_clock(&mut self, stop: &mut watch::Receiver<bool>, max_time: Option<f64>) -> Result<PlantSummary> {
+    async fn run_following_clock(
+        &mut self,
+        stop: &mut watch::Receiver<bool>,
+        max_time: Option<f64>,
+    ) -> Result<PlantSummary> {
         let wall = Instant::now();
         let dt = self.logic.dt();
         let mut next_diag = 0.0;
         let mut last_phase = self.logic.phase();
         let mut tau = Vector2::zeros();
         let mut stepped_to: Option<f64> = None;
-        log::info!("{}: use_sim_time: following /clock", self.id.fully_qualified_name());
+        log::info!(
+            "{}: use_sim_time: following /clock",
+            self.id.fully_qualified_name()
+        );
         while !*stop.borrow() && max_time.map_or(true, |m| self.logic.t() < m) {
-            let Some(follower) = self.clock_follower.as_mut() else { break };
+            let Some(follower) = self.clock_follower.as_mut() else {
+                break;
+            };
             let t = tokio::select! {
                 r = follower.next() => match r { Ok(t) => t.as_secs_f64(), Err(_) => continue },
                 _ = tokio::time::sleep(Duration::from_millis(100)) => { self.maybe_diagnostics(&wall, &mut next_diag); continue }
@@ -346,7 +414,10 @@ impl PlantNode {
             };
             let from = *stepped_to.get_or_insert(t);
             if t < from {
-                log::warn!("{}: /clock jumped back from {from:.3} s to {t:.3} s; following it", self.id.fully_qualified_name());
+                log::warn!(
+                    "{}: /clock jumped back from {from:.3} s to {t:.3} s; following it",
+                    self.id.fully_qualified_name()
+                );
                 stepped_to = Some(t);
                 continue;
             }
@@ -382,22 +453,36 @@ impl PlantNode {
         if p != *last {
             match p {
                 Phase::Watchdog => log::warn!("{}: {}", self.id.fully_qualified_name(), p.as_str()),
-                _ => log::info!("{}: {} (t = {:.3} s)", self.id.fully_qualified_name(), p.as_str(), self.logic.t()),
+                _ => log::info!(
+                    "{}: {} (t = {:.3} s)",
+                    self.id.fully_qualified_name(),
+                    p.as_str(),
+                    self.logic.t()
+                ),
             }
             *last = p;
         }
     }
 
     fn summary(&self) -> PlantSummary {
-        PlantSummary { t: self.logic.t(), counters: self.logic.counters(), phase: self.logic.phase() }
+        PlantSummary {
+            t: self.logic.t(),
+            counters: self.logic.counters(),
+            phase: self.logic.phase(),
+        }
     }
 
     fn publish_diagnostics(&mut self, now: f64) {
         let c = self.logic.counters();
+        let stamp = self.stamp(Time::now());
         let s = &mut self.stats;
         let window = (now - s.window_start).max(1e-9);
         let rate = s.window_steps as f64 / window;
-        let mean_late = if s.window_steps > 0 { s.sum_lateness / s.window_steps as f64 } else { 0.0 };
+        let mean_late = if s.window_steps > 0 {
+            s.sum_lateness / s.window_steps as f64
+        } else {
+            0.0
+        };
         let phase = self.logic.phase();
         let level = match phase {
             Phase::Running if c.rejected_commands == 0 => DiagnosticStatus::OK,
@@ -406,7 +491,16 @@ impl PlantNode {
         };
         let mut values = vec![
             KeyValue::new("phase", phase.as_str()),
-            KeyValue::new("clock_mode", if self.lockstep { "lockstep" } else if self.clock_follower.is_some() { "following /clock" } else { "realtime" }),
+            KeyValue::new(
+                "clock_mode",
+                if self.lockstep {
+                    "lockstep"
+                } else if self.clock_follower.is_some() {
+                    "following /clock"
+                } else {
+                    "realtime"
+                },
+            ),
             KeyValue::new("scenario_time_s", format!("{:.6}", self.logic.t())),
             KeyValue::new("steps", c.steps),
             KeyValue::new("torque_commands", c.commands),
@@ -417,13 +511,26 @@ impl PlantNode {
             KeyValue::new("failed_publishes", s.failed_publishes),
         ];
         if self.lockstep {
-            let rtt = if s.rtt_n > 0 { s.rtt_sum / s.rtt_n as f64 } else { 0.0 };
-            values.push(KeyValue::new("mean_round_trip_us", format!("{:.1}", rtt * 1e6)));
+            let rtt = if s.rtt_n > 0 {
+                s.rtt_sum / s.rtt_n as f64
+            } else {
+                0.0
+            };
+            values.push(KeyValue::new(
+                "mean_round_trip_us",
+                format!("{:.1}", rtt * 1e6),
+            ));
             values.push(KeyValue::new("stale_commands", s.late_commands));
         } else {
             values.push(KeyValue::new("loop_rate_hz", format!("{rate:.1}")));
-            values.push(KeyValue::new("mean_lateness_us", format!("{:.1}", mean_late * 1e6)));
-            values.push(KeyValue::new("max_lateness_us", format!("{:.1}", s.max_lateness * 1e6)));
+            values.push(KeyValue::new(
+                "mean_lateness_us",
+                format!("{:.1}", mean_late * 1e6),
+            ));
+            values.push(KeyValue::new(
+                "max_lateness_us",
+                format!("{:.1}", s.max_lateness * 1e6),
+            ));
         }
         let status = DiagnosticStatus {
             level,
@@ -432,10 +539,24 @@ impl PlantNode {
             hardware_id: self.id.fully_qualified_name(),
             values,
         };
-        let msg = DiagnosticArray { header: Header { stamp: Time::now(), frame_id: String::new() }, status: vec![status] };
+        let msg = DiagnosticArray {
+            header: Header {
+                stamp,
+                frame_id: String::new(),
+            },
+            status: vec![status],
+        };
         if self.diag_pub.publish(msg).is_err() {
             s.failed_publishes += 1;
         }
-        *s = Stats { window_start: now, failed_publishes: s.failed_publishes, late_commands: s.late_commands, rtt_sum: s.rtt_sum, rtt_n: s.rtt_n, waiting_since: s.waiting_since, ..Default::default() };
+        *s = Stats {
+            window_start: now,
+            failed_publishes: s.failed_publishes,
+            late_commands: s.late_commands,
+            rtt_sum: s.rtt_sum,
+            rtt_n: s.rtt_n,
+            waiting_since: s.waiting_since,
+            ..Default::default()
+        };
     }
 }

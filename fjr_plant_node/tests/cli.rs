@@ -9,26 +9,63 @@ fn root() -> PathBuf {
 }
 
 fn plant(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_fjr_plant_node")).args(args).current_dir(root()).output().unwrap();
-    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+    let out = Command::new(env!("CARGO_BIN_EXE_fjr_plant_node"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 #[test]
 fn bad_parameters_exit_2_with_the_rule() {
     let cases: &[(&[&str], &str)] = &[
-        (&["--ros-args", "--params-file", "config/paper.yaml", "-p", "integration.substeps:=0"], "parameter 'integration.substeps' = 0: must be an integer >= 1"),
-        (&["--ros-args", "-p", "model.stiffness:=[100.0]"], "'model.stiffness' = [100.0]: expected 2 values, got 1"),
-        (&["--ros-args", "-p", "gains.k_p:=[1.0, 1.0]"], "unknown parameter 'gains.k_p'"),
-        (&["--ros-args", "--params-file", "missing.yaml"], "missing.yaml: cannot read"),
+        (
+            &[
+                "--ros-args",
+                "--params-file",
+                "config/paper.yaml",
+                "-p",
+                "integration.substeps:=0",
+            ],
+            "parameter 'integration.substeps' = 0: must be an integer >= 1",
+        ),
+        (
+            &["--ros-args", "-p", "model.stiffness:=[100.0]"],
+            "'model.stiffness' = [100.0]: expected 2 values, got 1",
+        ),
+        (
+            &["--ros-args", "-p", "gains.k_p:=[1.0, 1.0]"],
+            "unknown parameter 'gains.k_p'",
+        ),
+        (
+            &["--ros-args", "--params-file", "missing.yaml"],
+            "missing.yaml: cannot read",
+        ),
         (&["--ros-args", "-p", "clock_mode"], "clock_mode"),
         (&["--ros-args", "--bogus"], "--bogus"),
         (&["stray"], "unexpected argument 'stray'"),
-        (&["--ros-args", "-r", "__ns:=/robot1", "-p", "wrench_cmd_timeout:=-1.0"], "/robot1/fjr_plant_node: parameter 'wrench_cmd_timeout' = -1.0: must be finite and > 0"),
+        (
+            &[
+                "--ros-args",
+                "-r",
+                "__ns:=/robot1",
+                "-p",
+                "wrench_cmd_timeout:=-1.0",
+            ],
+            "/robot1/fjr_plant_node: parameter 'wrench_cmd_timeout' = -1.0: must be finite and > 0",
+        ),
     ];
     for (args, expect) in cases {
         let (code, err) = plant(args);
         assert_eq!(code, Some(2), "{args:?}: {err}");
-        assert!(err.contains(expect), "{args:?}: expected {expect:?} in {err:?}");
+        assert!(
+            err.contains(expect),
+            "{args:?}: expected {expect:?} in {err:?}"
+        );
         assert!(!err.contains("panicked"), "{err}");
     }
 }
@@ -36,7 +73,13 @@ fn bad_parameters_exit_2_with_the_rule() {
 #[test]
 fn p_overrides_beat_params_files_in_any_order() {
     // An invalid -p given before a file that sets a valid value still wins (and is reported).
-    let (code, err) = plant(&["--ros-args", "-p", "model.gravity:=-1.0", "--params-file", "config/paper.yaml"]);
+    let (code, err) = plant(&[
+        "--ros-args",
+        "-p",
+        "model.gravity:=-1.0",
+        "--params-file",
+        "config/paper.yaml",
+    ]);
     assert_eq!(code, Some(2));
     assert!(err.contains("'model.gravity' = -1.0"), "{err}");
 }

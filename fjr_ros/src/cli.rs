@@ -31,7 +31,12 @@ where
             return ExitCode::from(2);
         }
     };
-    if args.user_args.iter().skip(1).any(|a| a == "-h" || a == "--help") {
+    if args
+        .user_args
+        .iter()
+        .skip(1)
+        .any(|a| a == "-h" || a == "--help")
+    {
         println!("{usage}");
         return ExitCode::SUCCESS;
     }
@@ -62,7 +67,11 @@ where
             return ExitCode::from(2);
         }
     };
-    let rt = match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {
+    let rt = match tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+    {
         Ok(rt) => rt,
         Err(e) => {
             eprintln!("error: {fqn}: cannot start the runtime: {e}");

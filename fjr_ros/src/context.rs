@@ -46,7 +46,9 @@ pub fn parse_domain_id(value: Option<&str>) -> Result<u16, ContextError> {
     }
     match v.parse::<u16>() {
         Ok(d) if d <= MAX_DOMAIN_ID => Ok(d),
-        _ => Err(ContextError::BadDomainId { value: raw.to_owned() }),
+        _ => Err(ContextError::BadDomainId {
+            value: raw.to_owned(),
+        }),
     }
 }
 
@@ -55,9 +57,9 @@ pub fn domain_id_from_env() -> Result<u16, ContextError> {
     match std::env::var(ROS_DOMAIN_ID) {
         Ok(v) => parse_domain_id(Some(&v)),
         Err(std::env::VarError::NotPresent) => Ok(0),
-        Err(std::env::VarError::NotUnicode(v)) => {
-            Err(ContextError::BadDomainId { value: v.to_string_lossy().into_owned() })
-        }
+        Err(std::env::VarError::NotUnicode(v)) => Err(ContextError::BadDomainId {
+            value: v.to_string_lossy().into_owned(),
+        }),
     }
 }
 
@@ -69,7 +71,9 @@ pub fn create_context() -> Result<Context, ContextError> {
 /// A Context in an explicit domain (tests use distinct ids).
 pub fn create_context_in_domain(domain_id: u16) -> Result<Context, ContextError> {
     if domain_id > MAX_DOMAIN_ID {
-        return Err(ContextError::BadDomainId { value: domain_id.to_string() });
+        return Err(ContextError::BadDomainId {
+            value: domain_id.to_string(),
+        });
     }
     Context::with_options(ContextOptions::new().domain_id(domain_id))
         .map_err(|source| ContextError::Dds { domain_id, source })
@@ -145,14 +149,22 @@ mod tests {
         for bad in ["abc", "233", "-1", "1.5", "99999999"] {
             let e = parse_domain_id(Some(bad)).unwrap_err();
             let msg = e.to_string();
-            assert!(msg.contains("ROS_DOMAIN_ID") && msg.contains(&format!("'{bad}'")), "{msg}");
+            assert!(
+                msg.contains("ROS_DOMAIN_ID") && msg.contains(&format!("'{bad}'")),
+                "{msg}"
+            );
         }
     }
 
     #[test]
     fn profiles() {
         let s = state_qos();
-        assert_eq!(s.reliability, Reliability::Reliable { when_full: WhenFull::Fail });
+        assert_eq!(
+            s.reliability,
+            Reliability::Reliable {
+                when_full: WhenFull::Fail
+            }
+        );
         assert_eq!(s.history, History::KeepLast { depth: 10 });
         assert_eq!(s.durability, Durability::Volatile);
         let l = latched_qos();
@@ -160,6 +172,9 @@ mod tests {
         assert_eq!(l.history, History::KeepLast { depth: 1 });
         assert!(matches!(l.reliability, Reliability::Reliable { .. }));
         assert_eq!(clock_qos().reliability, Reliability::BestEffort);
-        assert!(matches!(clock_publisher_qos().reliability, Reliability::Reliable { .. }));
+        assert!(matches!(
+            clock_publisher_qos().reliability,
+            Reliability::Reliable { .. }
+        ));
     }
 }

@@ -135,7 +135,11 @@ pub fn isolate_or_reexec(test_name: &str) -> bool {
     let exe = std::env::current_exe().expect("current test executable path");
     let out = reexec(flags, &exe, test_name);
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "isolated run of '{test_name}' failed\n{}", describe(&out));
+    assert!(
+        out.status.success(),
+        "isolated run of '{test_name}' failed\n{}",
+        describe(&out)
+    );
     // libtest prints "running 0 tests" when --exact matched nothing: that is not a pass.
     assert!(
         stdout.contains("running 1 test"),
@@ -169,10 +173,16 @@ mod tests {
             return;
         }
         assert_eq!(network_interfaces().unwrap(), ["lo"]);
-        let out = Command::new("ip").args(["-o", "link", "show", "lo"]).output().unwrap();
+        let out = Command::new("ip")
+            .args(["-o", "link", "show", "lo"])
+            .output()
+            .unwrap();
         let link = String::from_utf8_lossy(&out.stdout);
         assert!(link.contains("MULTICAST") && link.contains("UP"), "{link}");
-        let out = Command::new("ip").args(["route", "show", "224.0.0.0/4"]).output().unwrap();
+        let out = Command::new("ip")
+            .args(["route", "show", "224.0.0.0/4"])
+            .output()
+            .unwrap();
         assert!(String::from_utf8_lossy(&out.stdout).contains("dev lo"));
     }
 
@@ -182,7 +192,11 @@ mod tests {
             return; // only meaningful from the outside
         }
         let r = std::panic::catch_unwind(|| isolate_or_reexec("isolation::tests::no_such_test"));
-        let msg = r.expect_err("must panic").downcast::<String>().map(|s| *s).unwrap_or_default();
+        let msg = r
+            .expect_err("must panic")
+            .downcast::<String>()
+            .map(|s| *s)
+            .unwrap_or_default();
         assert!(msg.contains("ran no test"), "{msg}");
     }
 

@@ -29,8 +29,8 @@ pub mod cli;
 pub mod context;
 pub mod isolation;
 pub mod logging;
-pub mod node_params;
 pub mod names;
+pub mod node_params;
 pub mod params_bridge;
 pub mod ros_args;
 pub mod sim_clock;
@@ -39,7 +39,10 @@ pub mod topics;
 /// Ends a node cleanly: drops it (endpoints first, then the node, which signals its spinner to stop)
 /// and waits for the spinner task, so the spinner's own readers go before the Context does.
 /// ros2-client and RustDDS log errors for any other order.
-pub async fn shutdown_node<N>(node: N, spinner: tokio::task::JoinHandle<Result<(), ros2_client::CreateError>>) {
+pub async fn shutdown_node<N>(
+    node: N,
+    spinner: tokio::task::JoinHandle<Result<(), ros2_client::CreateError>>,
+) {
     drop(node);
     let _ = tokio::time::timeout(std::time::Duration::from_secs(2), spinner).await;
 }

@@ -9,7 +9,9 @@ pub fn init(ros_log_levels: &[String]) {
         .rev()
         .find_map(|l| {
             let l = l.rsplit(":=").next().unwrap_or(l).to_ascii_lowercase();
-            ["trace", "debug", "info", "warn", "error"].contains(&l.as_str()).then_some(l)
+            ["trace", "debug", "info", "warn", "error"]
+                .contains(&l.as_str())
+                .then_some(l)
         })
         .unwrap_or_else(|| "info".into());
     // discovery_db: the spinner's built-in /clock reader (builtin_interfaces/Time) clashes with the real
@@ -19,8 +21,18 @@ pub fn init(ros_log_levels: &[String]) {
     let _ = env_logger::Builder::from_env(env)
         .format(|buf, record| {
             use std::io::Write;
-            let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
-            writeln!(buf, "[{}] [{}.{:09}] [{}]: {}", record.level(), now.as_secs(), now.subsec_nanos(), record.target(), record.args())
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap_or_default();
+            writeln!(
+                buf,
+                "[{}] [{}.{:09}] [{}]: {}",
+                record.level(),
+                now.as_secs(),
+                now.subsec_nanos(),
+                record.target(),
+                record.args()
+            )
         })
         .try_init();
 }

@@ -26,7 +26,11 @@ pub struct NameError {
 }
 
 fn err(kind: &'static str, name: &str, reason: impl Into<String>) -> NameError {
-    NameError { kind, name: name.to_owned(), reason: reason.into() }
+    NameError {
+        kind,
+        name: name.to_owned(),
+        reason: reason.into(),
+    }
 }
 
 /// Checks a slash-separated token list (no leading slash): tokens non-empty, `[A-Za-z0-9_]`, not
@@ -36,11 +40,22 @@ fn check_tokens(kind: &'static str, full: &str, body: &str) -> Result<(), NameEr
         if tok.is_empty() {
             return Err(err(kind, full, "empty token (repeated or trailing '/')"));
         }
-        if let Some(c) = tok.chars().find(|c| !(c.is_ascii_alphanumeric() || *c == '_')) {
-            return Err(err(kind, full, format!("character {c:?} is not allowed (only A-Z a-z 0-9 _ /)")));
+        if let Some(c) = tok
+            .chars()
+            .find(|c| !(c.is_ascii_alphanumeric() || *c == '_'))
+        {
+            return Err(err(
+                kind,
+                full,
+                format!("character {c:?} is not allowed (only A-Z a-z 0-9 _ /)"),
+            ));
         }
         if tok.starts_with(|c: char| c.is_ascii_digit()) {
-            return Err(err(kind, full, format!("token '{tok}' starts with a digit")));
+            return Err(err(
+                kind,
+                full,
+                format!("token '{tok}' starts with a digit"),
+            ));
         }
         if tok.contains("__") {
             return Err(err(kind, full, "repeated underscores '__' are not allowed"));
@@ -59,8 +74,15 @@ pub fn validate_node_name(name: &str) -> Result<(), NameError> {
     if name.len() > 255 {
         return Err(err(KIND, name, "longer than 255 characters"));
     }
-    if let Some(c) = name.chars().find(|c| !(c.is_ascii_alphanumeric() || *c == '_')) {
-        return Err(err(KIND, name, format!("character {c:?} is not allowed (only A-Z a-z 0-9 _)")));
+    if let Some(c) = name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || *c == '_'))
+    {
+        return Err(err(
+            KIND,
+            name,
+            format!("character {c:?} is not allowed (only A-Z a-z 0-9 _)"),
+        ));
     }
     if name.starts_with(|c: char| c.is_ascii_digit()) {
         return Err(err(KIND, name, "must not start with a digit"));
@@ -142,11 +164,19 @@ pub fn expand_topic_name(name: &str, node: &str, ns: &str) -> Result<String, Nam
             }
             out.push_str(&rest[..open]);
             let after = &rest[open + 1..];
-            let close = after.find('}').ok_or_else(|| err(KIND, name, "unbalanced '{'"))?;
+            let close = after
+                .find('}')
+                .ok_or_else(|| err(KIND, name, "unbalanced '{'"))?;
             match &after[..close] {
                 "node" => out.push_str(node),
                 "ns" | "namespace" => out.push_str(ns),
-                other => return Err(err(KIND, name, format!("unknown substitution '{{{other}}}'"))),
+                other => {
+                    return Err(err(
+                        KIND,
+                        name,
+                        format!("unknown substitution '{{{other}}}'"),
+                    ))
+                }
             }
             rest = &after[close + 1..];
         }
@@ -158,7 +188,10 @@ pub fn expand_topic_name(name: &str, node: &str, ns: &str) -> Result<String, Nam
         s = out;
     }
     let abs = if s.starts_with('/') { s } else { join(ns, &s) };
-    validate_absolute_topic(&abs).map_err(|e| NameError { name: format!("{name} (expanded: {abs})"), ..e })?;
+    validate_absolute_topic(&abs).map_err(|e| NameError {
+        name: format!("{name} (expanded: {abs})"),
+        ..e
+    })?;
     Ok(abs)
 }
 
@@ -210,7 +243,10 @@ pub enum ResolveError {
 pub fn to_ros2_name(abs: &str) -> Result<ros2_client::Name, ResolveError> {
     validate_absolute_topic(abs)?;
     let (ns, base) = split_absolute(abs);
-    ros2_client::Name::new(ns, base).map_err(|source| ResolveError::Ros2Client { name: abs.to_owned(), source })
+    ros2_client::Name::new(ns, base).map_err(|source| ResolveError::Ros2Client {
+        name: abs.to_owned(),
+        source,
+    })
 }
 
 /// A node's final identity after `--ros-args`: its name, namespace and remap rules.
@@ -227,13 +263,21 @@ pub struct NodeIdentity {
 impl NodeIdentity {
     /// Applies the `__node`, `__ns` and topic rules of `args` to a node created in code as
     /// `default_name` in `default_ns`, and validates the result.
-    pub fn from_args(args: &RosArgs, default_name: &str, default_ns: &str) -> Result<Self, NameError> {
+    pub fn from_args(
+        args: &RosArgs,
+        default_name: &str,
+        default_ns: &str,
+    ) -> Result<Self, NameError> {
         let name = args.node_name(default_name);
         let namespace = args.namespace(default_name, default_ns);
         validate_node_name(&name)?;
         validate_namespace(&namespace)?;
         let remaps = args.remaps_for(&name);
-        Ok(NodeIdentity { name, namespace, remaps })
+        Ok(NodeIdentity {
+            name,
+            namespace,
+            remaps,
+        })
     }
 
     /// The final absolute name of `topic` for this node.
@@ -248,8 +292,12 @@ impl NodeIdentity {
 
     /// This node's `ros2_client::NodeName`.
     pub fn node_name(&self) -> Result<ros2_client::NodeName, ResolveError> {
-        ros2_client::NodeName::new(&self.namespace, &self.name)
-            .map_err(|source| ResolveError::Ros2Client { name: format!("{}/{}", self.namespace, self.name), source })
+        ros2_client::NodeName::new(&self.namespace, &self.name).map_err(|source| {
+            ResolveError::Ros2Client {
+                name: format!("{}/{}", self.namespace, self.name),
+                source,
+            }
+        })
     }
 
     /// `/ns/name`.
@@ -263,7 +311,9 @@ mod tests {
     use super::*;
 
     fn rules(r: &[(&str, &str)]) -> Vec<(String, String)> {
-        r.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect()
+        r.iter()
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+            .collect()
     }
 
     #[test]
@@ -274,7 +324,10 @@ mod tests {
             assert!(validate_node_name(bad).is_err(), "{bad}");
         }
         assert!(validate_node_name(&"a".repeat(256)).is_err());
-        assert!(validate_node_name("a-b").unwrap_err().to_string().contains("'-'"));
+        assert!(validate_node_name("a-b")
+            .unwrap_err()
+            .to_string()
+            .contains("'-'"));
     }
 
     #[test]
@@ -302,7 +355,9 @@ mod tests {
         assert_eq!(e("{node}/x", "/ns").unwrap(), "/ns/node/x");
         assert_eq!(e("{ns}/x", "/").unwrap(), "/x");
         assert_eq!(e("/{namespace}/{node}", "/a").unwrap(), "/a/node");
-        for bad in ["", "~x", "a//b", "a/", "/", "1a", "a/{bad}", "a/{node", "a}b", "x-y"] {
+        for bad in [
+            "", "~x", "a//b", "a/", "/", "1a", "a/{bad}", "a/{node", "a}b", "x-y",
+        ] {
             assert!(e(bad, "/ns").is_err(), "{bad}");
         }
         assert!(expand_topic_name("x", "9bad", "/").is_err());
@@ -311,7 +366,12 @@ mod tests {
 
     #[test]
     fn remapping_matches_expanded_names_first_rule_wins() {
-        let r = rules(&[("joint_states", "/robot/js"), ("/ns/joint_states", "/never"), ("~/terms", "diag/terms"), ("wrench", "~/wrench_in")]);
+        let r = rules(&[
+            ("joint_states", "/robot/js"),
+            ("/ns/joint_states", "/never"),
+            ("~/terms", "diag/terms"),
+            ("wrench", "~/wrench_in"),
+        ]);
         let res = |n: &str| resolve_topic_name(n, "node", "/ns", &r).unwrap();
         assert_eq!(res("joint_states"), "/robot/js");
         // The absolute spelling of the same topic matches the relative rule (both expand to /ns/joint_states).
@@ -350,7 +410,10 @@ mod tests {
         // Node-prefixed topic rules match the final node name.
         assert_eq!(id.resolve("js").unwrap(), "/j");
         assert_eq!(id.resolve("x").unwrap(), "/sim/x");
-        assert_eq!(id.ros2_name("~/terms").unwrap().to_string(), "/sim/plant/terms");
+        assert_eq!(
+            id.ros2_name("~/terms").unwrap().to_string(),
+            "/sim/plant/terms"
+        );
         let nn = id.node_name().unwrap();
         assert_eq!(nn.fully_qualified_name(), "/sim/plant");
     }

@@ -60,8 +60,12 @@ pub fn from_ros_value(v: &ParameterValue) -> Result<ParamValue, String> {
         ParameterValue::IntegerArray(a) => ParamValue::IntegerArray(a.clone()),
         ParameterValue::DoubleArray(a) => ParamValue::DoubleArray(a.clone()),
         ParameterValue::StringArray(a) => ParamValue::StringArray(a.clone()),
-        ParameterValue::NotSet => return Err("parameters of this node cannot be unset or deleted".into()),
-        ParameterValue::ByteArray(_) => return Err("byte array parameters are not supported".into()),
+        ParameterValue::NotSet => {
+            return Err("parameters of this node cannot be unset or deleted".into())
+        }
+        ParameterValue::ByteArray(_) => {
+            return Err("byte array parameters are not supported".into())
+        }
     })
 }
 
@@ -98,7 +102,9 @@ where
     }
     Ok(options
         .allow_undeclared_parameters(false)
-        .parameter_validator(Box::new(move |name, value| validator(name, &from_ros_value(value)?)))
+        .parameter_validator(Box::new(move |name, value| {
+            validator(name, &from_ros_value(value)?)
+        }))
         .parameter_set_action(Box::new(move |name, value| {
             on_set(name, &from_ros_value(value)?);
             Ok(())
@@ -161,8 +167,13 @@ mod tests {
 
     #[test]
     fn duplicates_are_refused() {
-        let d = vec![("a".to_string(), ParamValue::Bool(true)), ("a".to_string(), ParamValue::Bool(false))];
-        let e = node_options_with_params(d, |_, _| Ok(()), |_, _| {}).err().unwrap();
+        let d = vec![
+            ("a".to_string(), ParamValue::Bool(true)),
+            ("a".to_string(), ParamValue::Bool(false)),
+        ];
+        let e = node_options_with_params(d, |_, _| Ok(()), |_, _| {})
+            .err()
+            .unwrap();
         assert_eq!(e, ParamBridgeError::Duplicate("a".into()));
     }
 }

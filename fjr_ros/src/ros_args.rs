@@ -99,7 +99,11 @@ fn split_node_prefix(lhs: &str) -> (Option<&str>, &str) {
 }
 
 fn invalid(flag: &str, value: &str, reason: impl Into<String>) -> RosArgsError {
-    RosArgsError::Invalid { flag: flag.into(), value: value.into(), reason: reason.into() }
+    RosArgsError::Invalid {
+        flag: flag.into(),
+        value: value.into(),
+        reason: reason.into(),
+    }
 }
 
 const VALUELESS_FLAGS: &[&str] = &[
@@ -141,25 +145,36 @@ impl RosArgs {
                 "--" => in_ros = false,
                 "--ros-args" => {} // a new block while in one: harmless, as in rcl
                 "-p" | "--param" => {
-                    let v = it.next().ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
-                    let (name, value) = split_assign(&v)
-                        .ok_or_else(|| RosArgsError::NoAssign { flag: arg.clone(), value: v.clone() })?;
+                    let v = it
+                        .next()
+                        .ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
+                    let (name, value) = split_assign(&v).ok_or_else(|| RosArgsError::NoAssign {
+                        flag: arg.clone(),
+                        value: v.clone(),
+                    })?;
                     if name.is_empty() {
                         return Err(invalid(&arg, &v, "empty parameter name"));
                     }
                     if name.contains(':') {
                         return Err(invalid(&arg, &v, "parameter names cannot contain ':' (node-prefixed -p is not supported; use a params file)"));
                     }
-                    out.param_overrides.push((name.to_owned(), value.to_owned()));
+                    out.param_overrides
+                        .push((name.to_owned(), value.to_owned()));
                 }
                 "--params-file" => {
-                    let v = it.next().ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
+                    let v = it
+                        .next()
+                        .ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
                     out.params_files.push(PathBuf::from(v));
                 }
                 "-r" | "--remap" => {
-                    let v = it.next().ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
-                    let (lhs, to) = split_assign(&v)
-                        .ok_or_else(|| RosArgsError::NoAssign { flag: arg.clone(), value: v.clone() })?;
+                    let v = it
+                        .next()
+                        .ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
+                    let (lhs, to) = split_assign(&v).ok_or_else(|| RosArgsError::NoAssign {
+                        flag: arg.clone(),
+                        value: v.clone(),
+                    })?;
                     let (node, from) = split_node_prefix(lhs);
                     if let Some(n) = node {
                         crate::names::validate_node_name(n)
@@ -171,27 +186,43 @@ impl RosArgs {
                     let node = node.map(str::to_owned);
                     match from {
                         "__node" | "__name" => {
-                            crate::names::validate_node_name(to).map_err(|e| invalid(&arg, &v, e.to_string()))?;
+                            crate::names::validate_node_name(to)
+                                .map_err(|e| invalid(&arg, &v, e.to_string()))?;
                             out.node_name_rules.push((node, to.to_owned()));
                         }
                         "__ns" => {
                             let ns = crate::names::absolute_namespace(to);
-                            crate::names::validate_namespace(&ns).map_err(|e| invalid(&arg, &v, e.to_string()))?;
+                            crate::names::validate_namespace(&ns)
+                                .map_err(|e| invalid(&arg, &v, e.to_string()))?;
                             out.namespace_rules.push((node, ns));
                         }
                         f if f.starts_with("__") => {
-                            return Err(invalid(&arg, &v, format!("unsupported special remap '{f}' (only __node, __name, __ns)")));
+                            return Err(invalid(
+                                &arg,
+                                &v,
+                                format!(
+                                    "unsupported special remap '{f}' (only __node, __name, __ns)"
+                                ),
+                            ));
                         }
-                        _ => out.remaps.push(Remap { node, from: from.to_owned(), to: to.to_owned() }),
+                        _ => out.remaps.push(Remap {
+                            node,
+                            from: from.to_owned(),
+                            to: to.to_owned(),
+                        }),
                     }
                 }
                 "--log-level" => {
-                    let v = it.next().ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
+                    let v = it
+                        .next()
+                        .ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
                     out.log_levels.push(v);
                 }
                 f if VALUELESS_FLAGS.contains(&f) => out.other_ros_flags.push(arg),
                 f if VALUED_IGNORED_FLAGS.contains(&f) => {
-                    let v = it.next().ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
+                    let v = it
+                        .next()
+                        .ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
                     out.other_ros_flags.push(arg);
                     out.other_ros_flags.push(v);
                 }
@@ -217,7 +248,10 @@ impl RosArgs {
         self.namespace_rules
             .iter()
             .find(|(prefix, _)| prefix.as_deref().map_or(true, |p| p == default_name))
-            .map_or_else(|| crate::names::absolute_namespace(default_ns), |(_, n)| n.clone())
+            .map_or_else(
+                || crate::names::absolute_namespace(default_ns),
+                |(_, n)| n.clone(),
+            )
     }
 
     /// Remap rules that apply to the node whose (final) name is `node_name`, in order.
@@ -241,8 +275,17 @@ mod tests {
     #[test]
     fn no_ros_args_passes_everything_to_the_user() {
         let a = parse("prog --config x.yaml -p foo -- bar").unwrap();
-        assert_eq!(a.user_args, ["prog", "--config", "x.yaml", "-p", "foo", "--", "bar"]);
-        assert_eq!(a, RosArgs { user_args: a.user_args.clone(), ..Default::default() });
+        assert_eq!(
+            a.user_args,
+            ["prog", "--config", "x.yaml", "-p", "foo", "--", "bar"]
+        );
+        assert_eq!(
+            a,
+            RosArgs {
+                user_args: a.user_args.clone(),
+                ..Default::default()
+            }
+        );
     }
 
     #[test]
@@ -254,12 +297,25 @@ mod tests {
         )
         .unwrap();
         assert_eq!(a.user_args, ["prog", "--config", "c.yaml", "--verbose"]);
-        assert_eq!(a.params_files, [PathBuf::from("a.yaml"), PathBuf::from("b.yaml")]);
+        assert_eq!(
+            a.params_files,
+            [PathBuf::from("a.yaml"), PathBuf::from("b.yaml")]
+        );
         assert_eq!(
             a.param_overrides,
-            [("plant.dt".to_string(), "0.001".to_string()), ("gains".into(), "[1,2]".into())]
+            [
+                ("plant.dt".to_string(), "0.001".to_string()),
+                ("gains".into(), "[1,2]".into())
+            ]
         );
-        assert_eq!(a.remaps, [Remap { node: None, from: "joint_states".into(), to: "/robot/js".into() }]);
+        assert_eq!(
+            a.remaps,
+            [Remap {
+                node: None,
+                from: "joint_states".into(),
+                to: "/robot/js".into()
+            }]
+        );
         assert_eq!(a.node_name("fjr_plant_node"), "plant2");
         assert_eq!(a.namespace("fjr_plant_node", "/"), "/sim");
         assert_eq!(a.log_levels, ["debug"]);
@@ -277,7 +333,17 @@ mod tests {
     #[test]
     fn raw_values_keep_their_text() {
         // Whitespace inside a value arrives as one argv element from the shell.
-        let a = RosArgs::parse(["prog", "--ros-args", "-p", "v:=[1.0, 2.5]", "-p", "s:='a:=b'", "-p", "e:="]).unwrap();
+        let a = RosArgs::parse([
+            "prog",
+            "--ros-args",
+            "-p",
+            "v:=[1.0, 2.5]",
+            "-p",
+            "s:='a:=b'",
+            "-p",
+            "e:=",
+        ])
+        .unwrap();
         assert_eq!(a.param_overrides[0], ("v".into(), "[1.0, 2.5]".into()));
         // Only the first := splits.
         assert_eq!(a.param_overrides[1], ("s".into(), "'a:=b'".into()));
@@ -295,36 +361,89 @@ mod tests {
         assert_eq!(a.namespace("fjr_controller_node", "/"), "/rel");
         assert_eq!(a.node_name("fjr_plant_node"), "fjr_plant_node");
         assert_eq!(a.node_name("other"), "zzz");
-        assert_eq!(a.remaps_for("fjr_plant_node"), [("a".into(), "b".into()), ("c".into(), "d".into())]);
-        assert_eq!(a.remaps_for("fjr_controller_node"), [("c".to_string(), "d".to_string())]);
+        assert_eq!(
+            a.remaps_for("fjr_plant_node"),
+            [("a".into(), "b".into()), ("c".into(), "d".into())]
+        );
+        assert_eq!(
+            a.remaps_for("fjr_controller_node"),
+            [("c".to_string(), "d".to_string())]
+        );
     }
 
     #[test]
     fn errors_name_the_argument() {
         let e = parse("prog --ros-args -p foo").unwrap_err();
-        assert_eq!(e, RosArgsError::NoAssign { flag: "-p".into(), value: "foo".into() });
+        assert_eq!(
+            e,
+            RosArgsError::NoAssign {
+                flag: "-p".into(),
+                value: "foo".into()
+            }
+        );
         assert!(e.to_string().contains("'-p foo'"), "{e}");
 
         let e = parse("prog --ros-args --frobnicate").unwrap_err();
-        assert_eq!(e.to_string(), "--ros-args: unknown ROS argument '--frobnicate'");
+        assert_eq!(
+            e.to_string(),
+            "--ros-args: unknown ROS argument '--frobnicate'"
+        );
 
-        assert_eq!(parse("prog --ros-args -r").unwrap_err(), RosArgsError::MissingValue("-r".into()));
-        assert_eq!(parse("prog --ros-args --params-file").unwrap_err(), RosArgsError::MissingValue("--params-file".into()));
-        assert!(matches!(parse("prog --ros-args -r a:=").unwrap_err(), RosArgsError::Invalid { .. }));
-        assert!(matches!(parse("prog --ros-args -p :=3").unwrap_err(), RosArgsError::Invalid { .. }));
-        assert!(matches!(parse("prog --ros-args -p n:x:=3").unwrap_err(), RosArgsError::Invalid { .. }));
-        assert!(matches!(parse("prog --ros-args -r __node:=9bad").unwrap_err(), RosArgsError::Invalid { .. }));
-        assert!(matches!(parse("prog --ros-args -r __ns:=/a//b").unwrap_err(), RosArgsError::Invalid { .. }));
-        assert!(matches!(parse("prog --ros-args -r __foo:=x").unwrap_err(), RosArgsError::Invalid { .. }));
-        assert!(matches!(parse("prog --ros-args -r 1node:a:=b").unwrap_err(), RosArgsError::Invalid { .. }));
+        assert_eq!(
+            parse("prog --ros-args -r").unwrap_err(),
+            RosArgsError::MissingValue("-r".into())
+        );
+        assert_eq!(
+            parse("prog --ros-args --params-file").unwrap_err(),
+            RosArgsError::MissingValue("--params-file".into())
+        );
+        assert!(matches!(
+            parse("prog --ros-args -r a:=").unwrap_err(),
+            RosArgsError::Invalid { .. }
+        ));
+        assert!(matches!(
+            parse("prog --ros-args -p :=3").unwrap_err(),
+            RosArgsError::Invalid { .. }
+        ));
+        assert!(matches!(
+            parse("prog --ros-args -p n:x:=3").unwrap_err(),
+            RosArgsError::Invalid { .. }
+        ));
+        assert!(matches!(
+            parse("prog --ros-args -r __node:=9bad").unwrap_err(),
+            RosArgsError::Invalid { .. }
+        ));
+        assert!(matches!(
+            parse("prog --ros-args -r __ns:=/a//b").unwrap_err(),
+            RosArgsError::Invalid { .. }
+        ));
+        assert!(matches!(
+            parse("prog --ros-args -r __foo:=x").unwrap_err(),
+            RosArgsError::Invalid { .. }
+        ));
+        assert!(matches!(
+            parse("prog --ros-args -r 1node:a:=b").unwrap_err(),
+            RosArgsError::Invalid { .. }
+        ));
         // A stray user flag after the block ended is fine.
         assert!(parse("prog --ros-args -- --frobnicate").is_ok());
     }
 
     #[test]
     fn ignored_flags_consume_their_value() {
-        let a = parse("prog --ros-args --log-config-file f.conf -e /enc --disable-stdout-logs -- u").unwrap();
-        assert_eq!(a.other_ros_flags, ["--log-config-file", "f.conf", "-e", "/enc", "--disable-stdout-logs"]);
+        let a =
+            parse("prog --ros-args --log-config-file f.conf -e /enc --disable-stdout-logs -- u")
+                .unwrap();
+        assert_eq!(
+            a.other_ros_flags,
+            [
+                "--log-config-file",
+                "f.conf",
+                "-e",
+                "/enc",
+                "--disable-stdout-logs"
+            ]
+        );
         assert_eq!(a.user_args, ["prog", "u"]);
     }
 }

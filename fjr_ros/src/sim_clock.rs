@@ -26,7 +26,9 @@ pub struct ClockPublisher {
 impl ClockPublisher {
     /// A `/clock` publisher (after `id`'s remapping) with [`clock_publisher_qos`].
     pub fn new(node: &mut Node, id: &NodeIdentity) -> Result<Self, TopicError> {
-        Ok(ClockPublisher { publisher: topics::publisher(node, id, CLOCK_TOPIC, &clock_publisher_qos())? })
+        Ok(ClockPublisher {
+            publisher: topics::publisher(node, id, CLOCK_TOPIC, &clock_publisher_qos())?,
+        })
     }
 
     /// Publishes `t`. Never blocks; a full send window returns `WouldBlock`.
@@ -50,7 +52,10 @@ impl ClockFollower {
     /// A `/clock` subscription (after `id`'s remapping) with [`clock_qos`] (best-effort depth 1,
     /// like rclcpp/rclpy, so it hears both best-effort and reliable clock sources).
     pub fn new(node: &mut Node, id: &NodeIdentity) -> Result<Self, TopicError> {
-        Ok(ClockFollower { subscription: topics::subscription(node, id, CLOCK_TOPIC, &clock_qos())?, latest: None })
+        Ok(ClockFollower {
+            subscription: topics::subscription(node, id, CLOCK_TOPIC, &clock_qos())?,
+            latest: None,
+        })
     }
 
     /// Takes every pending sample without blocking and returns the newest time seen so far

@@ -43,12 +43,13 @@ fn topic_for<T: RosMessage>(
     what: &'static str,
 ) -> Result<ros2_client::dds::rustdds::Topic, TopicError> {
     let name = crate::names::to_ros2_name(abs)?;
-    node.create_topic(&name, message_type_name::<T>(), qos).map_err(|source| TopicError::Dds {
-        what,
-        topic: abs.to_owned(),
-        ty: T::ros_type_name(),
-        source,
-    })
+    node.create_topic(&name, message_type_name::<T>(), qos)
+        .map_err(|source| TopicError::Dds {
+            what,
+            topic: abs.to_owned(),
+            ty: T::ros_type_name(),
+            source,
+        })
 }
 
 /// A publisher of `T` on the absolute topic `abs` (already resolved) with `qos`.
@@ -58,12 +59,13 @@ pub fn publisher_abs<T: RosMessage + Serialize>(
     qos: &QosProfile,
 ) -> Result<Publisher<T>, TopicError> {
     let topic = topic_for::<T>(node, abs, qos, "publisher")?;
-    node.create_publisher(&topic, Some(qos.clone())).map_err(|source| TopicError::Dds {
-        what: "publisher",
-        topic: abs.to_owned(),
-        ty: T::ros_type_name(),
-        source,
-    })
+    node.create_publisher(&topic, Some(qos.clone()))
+        .map_err(|source| TopicError::Dds {
+            what: "publisher",
+            topic: abs.to_owned(),
+            ty: T::ros_type_name(),
+            source,
+        })
 }
 
 /// A subscription to `T` on the absolute topic `abs` (already resolved) with `qos`.
@@ -73,12 +75,13 @@ pub fn subscription_abs<T: RosMessage + DeserializeOwned + 'static>(
     qos: &QosProfile,
 ) -> Result<Subscription<T>, TopicError> {
     let topic = topic_for::<T>(node, abs, qos, "subscription")?;
-    node.create_subscription(&topic, Some(qos.clone())).map_err(|source| TopicError::Dds {
-        what: "subscription",
-        topic: abs.to_owned(),
-        ty: T::ros_type_name(),
-        source,
-    })
+    node.create_subscription(&topic, Some(qos.clone()))
+        .map_err(|source| TopicError::Dds {
+            what: "subscription",
+            topic: abs.to_owned(),
+            ty: T::ros_type_name(),
+            source,
+        })
 }
 
 /// A publisher of `T` on `topic` as resolved for `id` (relative, private `~/x` or absolute).

@@ -27,11 +27,21 @@ fn rclpy_sets_gets_and_is_refused_with_reasons() {
     if !isolate_or_reexec("rclpy_sets_gets_and_is_refused_with_reasons") {
         return;
     }
-    let python = PathBuf::from(std::env::var("FJR_PYTHON").unwrap_or_else(|_| "/work/.venv/bin/python".into()));
-    assert!(python.exists(), "rclpy python not found at {} (set FJR_PYTHON)", python.display());
+    let python = PathBuf::from(
+        std::env::var("FJR_PYTHON").unwrap_or_else(|_| "/work/.venv/bin/python".into()),
+    );
+    assert!(
+        python.exists(),
+        "rclpy python not found at {} (set FJR_PYTHON)",
+        python.display()
+    );
     let probe = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/rclpy_params_probe.py");
 
-    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
     let ctx = create_context_in_domain(DOMAIN).unwrap();
     let args = RosArgs::parse(["t", "--ros-args", "-r", "__ns:=/fjr_params"]).unwrap();
     let id = NodeIdentity::from_args(&args, "param_node", "/").unwrap();
@@ -41,7 +51,9 @@ fn rclpy_sets_gets_and_is_refused_with_reasons() {
         ("mode".to_string(), ParamValue::String("motor_pd".into())),
     ];
     let (opts, rx) = node_options_with_param_channel(decls, validator).unwrap();
-    let mut node = ctx.new_node(id.node_name().unwrap(), opts.enable_rosout(false)).unwrap();
+    let mut node = ctx
+        .new_node(id.node_name().unwrap(), opts.enable_rosout(false))
+        .unwrap();
     // The set action ran once per declared parameter at creation (name order).
     let initial: Vec<_> = rx.try_iter().collect();
     assert_eq!(
@@ -54,23 +66,50 @@ fn rclpy_sets_gets_and_is_refused_with_reasons() {
     );
     rt.spawn(node.spinner().unwrap().spin());
 
-    let out = Command::new(&python).arg(&probe).env("ROS_DOMAIN_ID", DOMAIN.to_string()).output().unwrap();
-    assert!(out.status.success(), "probe failed: {}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(&python)
+        .arg(&probe)
+        .env("ROS_DOMAIN_ID", DOMAIN.to_string())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "probe failed: {}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
     let r: Value = serde_json::from_slice(&out.stdout).unwrap();
     eprintln!("{}", serde_json::to_string_pretty(&r).unwrap());
 
     assert_eq!(r["set_ok"], json!({"successful": true, "reason": ""}));
-    assert_eq!(r["set_bad_value"], json!({"successful": false, "reason": "parameter 'gain' = Double(-1.0): must be finite and > 0"}));
+    assert_eq!(
+        r["set_bad_value"],
+        json!({"successful": false, "reason": "parameter 'gain' = Double(-1.0): must be finite and > 0"})
+    );
     assert_eq!(r["set_wrong_type"]["successful"], json!(false));
-    assert_eq!(r["set_wrong_type"]["reason"], json!("Cannot change type of parameter 'gain' from Double to Integer."));
-    assert_eq!(r["set_undeclared"], json!({"successful": false, "reason": "Setting undeclared parameter 'nope' is not allowed."}));
-    assert_eq!(r["set_read_only"], json!({"successful": false, "reason": "parameter 'robot.joints' is read-only"}));
+    assert_eq!(
+        r["set_wrong_type"]["reason"],
+        json!("Cannot change type of parameter 'gain' from Double to Integer.")
+    );
+    assert_eq!(
+        r["set_undeclared"],
+        json!({"successful": false, "reason": "Setting undeclared parameter 'nope' is not allowed."})
+    );
+    assert_eq!(
+        r["set_read_only"],
+        json!({"successful": false, "reason": "parameter 'robot.joints' is read-only"})
+    );
     assert_eq!(r["get"][0]["double"], json!(2.5));
     assert_eq!(r["get"][1]["integer"], json!(2));
     assert_eq!(r["get"][2]["string"], json!("motor_pd"));
-    assert_eq!(r["list"], json!(["gain", "mode", "robot.joints", "use_sim_time"]));
+    assert_eq!(
+        r["list"],
+        json!(["gain", "mode", "robot.joints", "use_sim_time"])
+    );
     // ros2-client cannot carry descriptors: this is what `ros2 param describe` shows.
-    assert_eq!(r["describe_gain"]["description"], json!("(description missing, not implemented)"));
+    assert_eq!(
+        r["describe_gain"]["description"],
+        json!("(description missing, not implemented)")
+    );
     assert_eq!(r["describe_gain"]["read_only"], json!(false));
 
     // Only the accepted value reached the node.

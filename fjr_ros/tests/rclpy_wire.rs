@@ -35,8 +35,14 @@ use serde_json::Value;
 const DOMAIN: u16 = 47;
 
 fn python() -> PathBuf {
-    let p = PathBuf::from(std::env::var("FJR_PYTHON").unwrap_or_else(|_| "/work/.venv/bin/python".into()));
-    assert!(p.exists(), "rclpy python not found at {} (set FJR_PYTHON to a python with ROS 2 Jazzy rclpy)", p.display());
+    let p = PathBuf::from(
+        std::env::var("FJR_PYTHON").unwrap_or_else(|_| "/work/.venv/bin/python".into()),
+    );
+    assert!(
+        p.exists(),
+        "rclpy python not found at {} (set FJR_PYTHON to a python with ROS 2 Jazzy rclpy)",
+        p.display()
+    );
     p
 }
 
@@ -51,18 +57,27 @@ fn rclpy_wire_format() {
     let ctx = create_context_in_domain(DOMAIN).unwrap();
     let args = RosArgs::parse(["test", "--ros-args", "-r", "__ns:=/fjr_wire"]).unwrap();
     let id = NodeIdentity::from_args(&args, "wire_rust", "/").unwrap();
-    let mut node = ctx.new_node(id.node_name().unwrap(), ros2_client::NodeOptions::new().enable_rosout(false)).unwrap();
+    let mut node = ctx
+        .new_node(
+            id.node_name().unwrap(),
+            ros2_client::NodeOptions::new().enable_rosout(false),
+        )
+        .unwrap();
 
     let q = state_qos();
     let js_pub = topics::publisher::<JointState>(&mut node, &id, "joint_states", &q).unwrap();
     let w_pub = topics::publisher::<WrenchStamped>(&mut node, &id, "wrench", &q).unwrap();
     let mode_pub = topics::publisher::<StringMsg>(&mut node, &id, "mode", &latched_qos()).unwrap();
-    let terms_pub = topics::publisher::<fjr_msgs::Float64MultiArray>(&mut node, &id, "terms", &q).unwrap();
-    let diag_pub = topics::publisher::<fjr_msgs::DiagnosticArray>(&mut node, &id, "/diagnostics", &q).unwrap();
+    let terms_pub =
+        topics::publisher::<fjr_msgs::Float64MultiArray>(&mut node, &id, "terms", &q).unwrap();
+    let diag_pub =
+        topics::publisher::<fjr_msgs::DiagnosticArray>(&mut node, &id, "/diagnostics", &q).unwrap();
     let clock_pub = ClockPublisher::new(&mut node, &id).unwrap();
     let done_pub = topics::publisher::<StringMsg>(&mut node, &id, "rust_done", &q).unwrap();
-    let w_sub = topics::subscription::<WrenchStamped>(&mut node, &id, "from_rclpy/wrench", &q).unwrap();
-    let js_sub = topics::subscription::<JointState>(&mut node, &id, "from_rclpy/joint_states", &q).unwrap();
+    let w_sub =
+        topics::subscription::<WrenchStamped>(&mut node, &id, "from_rclpy/wrench", &q).unwrap();
+    let js_sub =
+        topics::subscription::<JointState>(&mut node, &id, "from_rclpy/joint_states", &q).unwrap();
 
     // Latched: published once, before any subscriber exists.
     mode_pub.publish(sample_mode()).unwrap();
@@ -112,7 +127,8 @@ fn rclpy_wire_format() {
             let _ = done_pub.publish(StringMsg::from("done"));
         }
         while let Ok(line) = rx.try_recv() {
-            let v: Value = serde_json::from_str(&line).unwrap_or_else(|e| panic!("probe printed non-JSON {line:?}: {e}"));
+            let v: Value = serde_json::from_str(&line)
+                .unwrap_or_else(|e| panic!("probe printed non-JSON {line:?}: {e}"));
             if let Some(t) = v.get("topic").and_then(Value::as_str) {
                 from_probe.insert(t.to_owned(), v["msg"].clone());
             } else if v.get("sim_time_ns").is_some() {
@@ -139,19 +155,46 @@ fn rclpy_wire_format() {
         child.wait().unwrap()
     });
     let stderr = err_thread.join().unwrap();
-    assert!(status.success() && probe_done, "rclpy probe failed ({status}); stderr:\n{stderr}\nreceived: {from_probe:#?}");
+    assert!(
+        status.success() && probe_done,
+        "rclpy probe failed ({status}); stderr:\n{stderr}\nreceived: {from_probe:#?}"
+    );
 
-    eprintln!("rclpy received {:?}; Rust received from rclpy: wrench {}, joint_states {}", from_probe.keys(), got_w.is_some(), got_js.is_some());
+    eprintln!(
+        "rclpy received {:?}; Rust received from rclpy: wrench {}, joint_states {}",
+        from_probe.keys(),
+        got_w.is_some(),
+        got_js.is_some()
+    );
     // Rust → rclpy, field by field.
-    assert_eq!(from_probe["joint_states"], joint_state(&sample_joint_state()));
+    assert_eq!(
+        from_probe["joint_states"],
+        joint_state(&sample_joint_state())
+    );
     assert_eq!(from_probe["wrench"], wrench_stamped(&sample_wrench()));
-    assert_eq!(from_probe["mode"], string(&sample_mode()), "latched String via transient-local");
+    assert_eq!(
+        from_probe["mode"],
+        string(&sample_mode()),
+        "latched String via transient-local"
+    );
     assert_eq!(from_probe["terms"], f64_multi_array(&sample_terms()));
-    assert_eq!(from_probe["diagnostics"], diagnostic_array(&sample_diagnostics()));
+    assert_eq!(
+        from_probe["diagnostics"],
+        diagnostic_array(&sample_diagnostics())
+    );
     assert_eq!(from_probe["clock"], clock(&sample_clock()));
-    assert!(sim_time_ok, "rclpy use_sim_time clock did not follow our rosgraph_msgs/Clock");
+    assert!(
+        sim_time_ok,
+        "rclpy use_sim_time clock did not follow our rosgraph_msgs/Clock"
+    );
 
     // rclpy → Rust, bit-exact.
-    assert_eq!(wrench_stamped(&got_w.unwrap()), wrench_stamped(&rclpy_wrench()));
-    assert_eq!(joint_state(&got_js.unwrap()), joint_state(&rclpy_joint_state()));
+    assert_eq!(
+        wrench_stamped(&got_w.unwrap()),
+        wrench_stamped(&rclpy_wrench())
+    );
+    assert_eq!(
+        joint_state(&got_js.unwrap()),
+        joint_state(&rclpy_joint_state())
+    );
 }

@@ -11,7 +11,9 @@ const NANOS_PER_SEC: i64 = 1_000_000_000;
 /// `nanosec` is always in `0..10⁹`; times before the epoch have negative `sec`
 /// (−0.25 s is `{sec: -1, nanosec: 750_000_000}`), as in rclcpp. The wire format holds `sec` in
 /// an `i32`: conversions saturate at its range (years 1901..2038) instead of wrapping.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
 pub struct Time {
     /// Whole seconds (since the Unix epoch for wall time; since start for simulated time).
     pub sec: i32,
@@ -91,7 +93,9 @@ impl Time {
 
 /// `builtin_interfaces/msg/Duration`: a signed span of time, `sec + nanosec·10⁻⁹` seconds, with
 /// the same normalisation as [`Time`] (`nanosec` in `0..10⁹`, negative spans have negative `sec`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
 pub struct Duration {
     /// Whole seconds (floored).
     pub sec: i32,
@@ -139,43 +143,101 @@ mod tests {
 
     #[test]
     fn time_from_secs_splits_and_rounds() {
-        assert_eq!(Time::from_secs_f64(1.5), Time { sec: 1, nanosec: 500_000_000 });
-        assert_eq!(Time::from_secs_f64(0.000_000_000_6), Time { sec: 0, nanosec: 1 });
+        assert_eq!(
+            Time::from_secs_f64(1.5),
+            Time {
+                sec: 1,
+                nanosec: 500_000_000
+            }
+        );
+        assert_eq!(
+            Time::from_secs_f64(0.000_000_000_6),
+            Time { sec: 0, nanosec: 1 }
+        );
         // 0.001 is not exact in binary; rounding (not truncation) must give 1 ms.
-        assert_eq!(Time::from_secs_f64(0.001), Time { sec: 0, nanosec: 1_000_000 });
+        assert_eq!(
+            Time::from_secs_f64(0.001),
+            Time {
+                sec: 0,
+                nanosec: 1_000_000
+            }
+        );
         assert_eq!(Time::from_secs_f64(f64::NAN), Time::ZERO);
     }
 
     #[test]
     fn negative_time_is_floored_like_rclcpp() {
         let t = Time::from_secs_f64(-0.25);
-        assert_eq!(t, Time { sec: -1, nanosec: 750_000_000 });
+        assert_eq!(
+            t,
+            Time {
+                sec: -1,
+                nanosec: 750_000_000
+            }
+        );
         assert_eq!(t.as_nanos(), -250_000_000);
-        assert_eq!(Time::from_nanos_i64(-1), Time { sec: -1, nanosec: 999_999_999 });
+        assert_eq!(
+            Time::from_nanos_i64(-1),
+            Time {
+                sec: -1,
+                nanosec: 999_999_999
+            }
+        );
         assert!((t.as_secs_f64() + 0.25).abs() < 1e-15);
     }
 
     #[test]
     fn time_saturates_instead_of_wrapping() {
-        assert_eq!(Time::from_secs_f64(1e12), Time { sec: i32::MAX, nanosec: 999_999_999 });
-        assert_eq!(Time::from_secs_f64(f64::NEG_INFINITY), Time { sec: i32::MIN, nanosec: 0 });
+        assert_eq!(
+            Time::from_secs_f64(1e12),
+            Time {
+                sec: i32::MAX,
+                nanosec: 999_999_999
+            }
+        );
+        assert_eq!(
+            Time::from_secs_f64(f64::NEG_INFINITY),
+            Time {
+                sec: i32::MIN,
+                nanosec: 0
+            }
+        );
         assert_eq!(Time::from_nanos(u64::MAX).sec, i32::MAX);
     }
 
     #[test]
     fn nanos_round_trip() {
-        for ns in [0i64, 1, 999_999_999, 1_000_000_000, 1_734_567_890_123_456_789, -5] {
+        for ns in [
+            0i64,
+            1,
+            999_999_999,
+            1_000_000_000,
+            1_734_567_890_123_456_789,
+            -5,
+        ] {
             assert_eq!(Time::from_nanos_i64(ns).as_nanos(), ns);
             assert_eq!(Duration::from_nanos_i64(ns).as_nanos(), ns);
         }
         // k·dt with dt = 1 ms stays exact.
-        assert_eq!(Time::from_nanos(12_345 * 1_000_000), Time { sec: 12, nanosec: 345_000_000 });
+        assert_eq!(
+            Time::from_nanos(12_345 * 1_000_000),
+            Time {
+                sec: 12,
+                nanosec: 345_000_000
+            }
+        );
     }
 
     #[test]
     fn duration_from_std() {
         let d: Duration = std::time::Duration::from_millis(2500).into();
-        assert_eq!(d, Duration { sec: 2, nanosec: 500_000_000 });
+        assert_eq!(
+            d,
+            Duration {
+                sec: 2,
+                nanosec: 500_000_000
+            }
+        );
     }
 
     #[test]

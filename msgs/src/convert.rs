@@ -51,7 +51,10 @@ fn permutation(names: &[String]) -> Result<[usize; 2], Reject> {
 
 fn pick(field: &'static str, v: &[f64], perm: [usize; 2]) -> Result<Vector2<f64>, Reject> {
     if v.len() != 2 {
-        return Err(Reject::Length { field, got: v.len() });
+        return Err(Reject::Length {
+            field,
+            got: v.len(),
+        });
     }
     let out = Vector2::new(v[perm[0]], v[perm[1]]);
     if let Some(&value) = out.iter().find(|x| !x.is_finite()) {
@@ -63,7 +66,10 @@ fn pick(field: &'static str, v: &[f64], perm: [usize; 2]) -> Result<Vector2<f64>
 /// Position and velocity of a JointState (joint_states or motor_states), validated.
 pub fn joint_state_pv(js: &JointState) -> Result<(Vector2<f64>, Vector2<f64>), Reject> {
     let perm = permutation(&js.name)?;
-    Ok((pick("position", &js.position, perm)?, pick("velocity", &js.velocity, perm)?))
+    Ok((
+        pick("position", &js.position, perm)?,
+        pick("velocity", &js.velocity, perm)?,
+    ))
 }
 
 /// The effort of a JointState (a torque command), validated.
@@ -72,9 +78,17 @@ pub fn joint_state_effort(js: &JointState) -> Result<Vector2<f64>, Reject> {
 }
 
 /// A JointState for fjr's two joints.
-pub fn joint_state(stamp: Time, position: &Vector2<f64>, velocity: &Vector2<f64>, effort: &Vector2<f64>) -> JointState {
+pub fn joint_state(
+    stamp: Time,
+    position: &Vector2<f64>,
+    velocity: &Vector2<f64>,
+    effort: &Vector2<f64>,
+) -> JointState {
     JointState {
-        header: Header { stamp, frame_id: String::new() },
+        header: Header {
+            stamp,
+            frame_id: String::new(),
+        },
         name: JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
         position: position.as_slice().to_vec(),
         velocity: velocity.as_slice().to_vec(),
@@ -85,7 +99,10 @@ pub fn joint_state(stamp: Time, position: &Vector2<f64>, velocity: &Vector2<f64>
 /// A torque command: effort = τ; position and velocity empty (JointState convention for "unset").
 pub fn torque_command(stamp: Time, tau: &Vector2<f64>) -> JointState {
     JointState {
-        header: Header { stamp, frame_id: String::new() },
+        header: Header {
+            stamp,
+            frame_id: String::new(),
+        },
         name: JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
         position: Vec::new(),
         velocity: Vec::new(),
@@ -97,11 +114,21 @@ pub fn torque_command(stamp: Time, tau: &Vector2<f64>) -> JointState {
 /// frame fjr works in; an empty frame_id is taken to mean it.
 pub fn wrench_force(w: &WrenchStamped, base_frame: &str) -> Result<Vector2<f64>, Reject> {
     if !w.header.frame_id.is_empty() && w.header.frame_id != base_frame {
-        return Err(Reject::Frame(w.header.frame_id.clone(), base_frame.to_string()));
+        return Err(Reject::Frame(
+            w.header.frame_id.clone(),
+            base_frame.to_string(),
+        ));
     }
     let f = &w.wrench.force;
     let t = &w.wrench.torque;
-    for (field, value) in [("force.x", f.x), ("force.y", f.y), ("force.z", f.z), ("torque.x", t.x), ("torque.y", t.y), ("torque.z", t.z)] {
+    for (field, value) in [
+        ("force.x", f.x),
+        ("force.y", f.y),
+        ("force.z", f.z),
+        ("torque.x", t.x),
+        ("torque.y", t.y),
+        ("torque.z", t.z),
+    ] {
         if !value.is_finite() {
             return Err(Reject::NonFinite { field, value });
         }
@@ -112,8 +139,14 @@ pub fn wrench_force(w: &WrenchStamped, base_frame: &str) -> Result<Vector2<f64>,
 /// A WrenchStamped carrying a planar tip force.
 pub fn wrench_stamped(stamp: Time, frame: &str, f: &Vector2<f64>) -> WrenchStamped {
     WrenchStamped {
-        header: Header { stamp, frame_id: frame.to_string() },
-        wrench: Wrench { force: Vector3::new(f.x, f.y, 0.0), torque: Vector3::default() },
+        header: Header {
+            stamp,
+            frame_id: frame.to_string(),
+        },
+        wrench: Wrench {
+            force: Vector3::new(f.x, f.y, 0.0),
+            torque: Vector3::default(),
+        },
     }
 }
 
@@ -138,7 +171,13 @@ pub fn mode_from_code(c: f64) -> Option<Mode> {
 
 /// Mode from its topic string.
 pub fn mode_from_str(s: &str) -> Option<Mode> {
-    [Mode::Compliance, Mode::Transition, Mode::VibrationSuppression].into_iter().find(|m| m.as_str() == s)
+    [
+        Mode::Compliance,
+        Mode::Transition,
+        Mode::VibrationSuppression,
+    ]
+    .into_iter()
+    .find(|m| m.as_str() == s)
 }
 
 /// The labels of `fjr/controller/state`, in order, with their lengths.
@@ -198,9 +237,18 @@ pub fn controller_state(stamp: Time, m: &Measurement, out: &Output) -> Float64Mu
 /// layout is not fjr's.
 pub fn parse_controller_state(a: &Float64MultiArray) -> Option<(f64, Measurement, Output)> {
     let f = |l: &str| a.labelled_field(l);
-    let v2 = |l: &str| f(l).filter(|v| v.len() == 2).map(Vector2::from_column_slice);
+    let v2 = |l: &str| {
+        f(l).filter(|v| v.len() == 2)
+            .map(Vector2::from_column_slice)
+    };
     let s1 = |l: &str| f(l).and_then(|v| v.first().copied());
-    let m = Measurement { q: v2("q")?, dq: v2("dq")?, theta: v2("theta")?, dtheta: v2("dtheta")?, f_e: v2("f_e")? };
+    let m = Measurement {
+        q: v2("q")?,
+        dq: v2("dq")?,
+        theta: v2("theta")?,
+        dtheta: v2("dtheta")?,
+        f_e: v2("f_e")?,
+    };
     let mut terms = fjr_core::controller::Terms {
         omega: s1("omega")?,
         omega_raw: s1("omega_raw")?,
@@ -215,11 +263,20 @@ pub fn parse_controller_state(a: &Float64MultiArray) -> Option<(f64, Measurement
         ..Default::default()
     };
     terms.p_q = fjr_core::nalgebra::Vector3::from_column_slice(f("p_q").filter(|v| v.len() == 3)?);
-    terms.p_theta = fjr_core::nalgebra::Vector4::from_column_slice(f("p_theta").filter(|v| v.len() == 4)?);
-    terms.p_theta_o = fjr_core::nalgebra::Vector4::from_column_slice(f("p_theta_o").filter(|v| v.len() == 4)?);
+    terms.p_theta =
+        fjr_core::nalgebra::Vector4::from_column_slice(f("p_theta").filter(|v| v.len() == 4)?);
+    terms.p_theta_o =
+        fjr_core::nalgebra::Vector4::from_column_slice(f("p_theta_o").filter(|v| v.len() == 4)?);
     let tau = v2("tau")?;
-    terms.saturated = [tau.x != terms.tau_unsaturated.x, tau.y != terms.tau_unsaturated.y];
-    let out = Output { tau, mode: mode_from_code(s1("mode")?)?, terms };
+    terms.saturated = [
+        tau.x != terms.tau_unsaturated.x,
+        tau.y != terms.tau_unsaturated.y,
+    ];
+    let out = Output {
+        tau,
+        mode: mode_from_code(s1("mode")?)?,
+        terms,
+    };
     Some((s1("stamp")?, m, out))
 }
 
@@ -228,7 +285,12 @@ mod tests {
     use super::*;
 
     fn js(names: &[&str], pos: Vec<f64>) -> JointState {
-        JointState { name: names.iter().map(|s| s.to_string()).collect(), position: pos, velocity: vec![0.1, 0.2], ..Default::default() }
+        JointState {
+            name: names.iter().map(|s| s.to_string()).collect(),
+            position: pos,
+            velocity: vec![0.1, 0.2],
+            ..Default::default()
+        }
     }
 
     #[test]
@@ -241,18 +303,48 @@ mod tests {
 
     #[test]
     fn bad_messages_are_rejected_with_reasons() {
-        assert!(matches!(joint_state_pv(&js(&["a", "b"], vec![1.0, 2.0])), Err(Reject::Names(_))));
-        assert!(matches!(joint_state_pv(&js(&["joint1", "joint1"], vec![1.0, 2.0])), Err(Reject::Names(_))));
-        assert!(matches!(joint_state_pv(&js(&["joint1", "joint2", "joint3"], vec![1.0, 2.0, 3.0])), Err(Reject::Names(_))));
-        assert_eq!(joint_state_pv(&js(&[], vec![1.0])), Err(Reject::Length { field: "position", got: 1 }));
+        assert!(matches!(
+            joint_state_pv(&js(&["a", "b"], vec![1.0, 2.0])),
+            Err(Reject::Names(_))
+        ));
+        assert!(matches!(
+            joint_state_pv(&js(&["joint1", "joint1"], vec![1.0, 2.0])),
+            Err(Reject::Names(_))
+        ));
+        assert!(matches!(
+            joint_state_pv(&js(&["joint1", "joint2", "joint3"], vec![1.0, 2.0, 3.0])),
+            Err(Reject::Names(_))
+        ));
+        assert_eq!(
+            joint_state_pv(&js(&[], vec![1.0])),
+            Err(Reject::Length {
+                field: "position",
+                got: 1
+            })
+        );
         let e = joint_state_pv(&js(&[], vec![1.0, f64::NAN])).unwrap_err();
-        assert!(matches!(e, Reject::NonFinite { field: "position", .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                Reject::NonFinite {
+                    field: "position",
+                    ..
+                }
+            ),
+            "{e}"
+        );
         let cmd = torque_command(Time::ZERO, &Vector2::new(1.0, f64::INFINITY));
         assert!(joint_state_effort(&cmd).is_err());
         let mut w = wrench_stamped(Time::ZERO, "base_link", &Vector2::new(1.0, 2.0));
-        assert_eq!(wrench_force(&w, "base_link").unwrap(), Vector2::new(1.0, 2.0));
+        assert_eq!(
+            wrench_force(&w, "base_link").unwrap(),
+            Vector2::new(1.0, 2.0)
+        );
         w.header.frame_id = "tool0".into();
-        assert!(matches!(wrench_force(&w, "base_link"), Err(Reject::Frame(..))));
+        assert!(matches!(
+            wrench_force(&w, "base_link"),
+            Err(Reject::Frame(..))
+        ));
         w.header.frame_id = String::new();
         w.wrench.torque.z = f64::NAN;
         assert!(wrench_force(&w, "base_link").is_err());
@@ -260,13 +352,26 @@ mod tests {
 
     #[test]
     fn controller_state_round_trips() {
-        let m = Measurement { q: Vector2::new(0.1, 0.2), dq: Vector2::new(0.3, 0.4), theta: Vector2::new(0.5, 0.6), dtheta: Vector2::new(0.7, 0.8), f_e: Vector2::new(1.5, -2.0) };
-        let mut out = Output { tau: Vector2::new(3.0, 30.0), mode: Mode::Transition, terms: Default::default() };
+        let m = Measurement {
+            q: Vector2::new(0.1, 0.2),
+            dq: Vector2::new(0.3, 0.4),
+            theta: Vector2::new(0.5, 0.6),
+            dtheta: Vector2::new(0.7, 0.8),
+            f_e: Vector2::new(1.5, -2.0),
+        };
+        let mut out = Output {
+            tau: Vector2::new(3.0, 30.0),
+            mode: Mode::Transition,
+            terms: Default::default(),
+        };
         out.terms.omega = 0.4;
         out.terms.tau_unsaturated = Vector2::new(3.0, 45.0);
         out.terms.p_q = fjr_core::nalgebra::Vector3::new(1.0, 2.0, 3.0);
         let a = controller_state(Time::from_secs_f64(1.25), &m, &out);
-        assert_eq!(a.data.len(), STATE_FIELDS.iter().map(|(_, n)| n).sum::<usize>());
+        assert_eq!(
+            a.data.len(),
+            STATE_FIELDS.iter().map(|(_, n)| n).sum::<usize>()
+        );
         for (d, (label, n)) in a.layout.dim.iter().zip(STATE_FIELDS) {
             assert_eq!((d.label.as_str(), d.size as usize), (*label, *n));
         }

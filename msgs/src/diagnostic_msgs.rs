@@ -18,7 +18,10 @@ ros_message!(KeyValue, KEY_VALUE, "diagnostic_msgs", "KeyValue");
 impl KeyValue {
     /// A key/value pair.
     pub fn new(key: impl Into<String>, value: impl ToString) -> Self {
-        KeyValue { key: key.into(), value: value.to_string() }
+        KeyValue {
+            key: key.into(),
+            value: value.to_string(),
+        }
     }
 }
 
@@ -38,7 +41,12 @@ pub struct DiagnosticStatus {
     pub values: Vec<KeyValue>,
 }
 
-ros_message!(DiagnosticStatus, DIAGNOSTIC_STATUS, "diagnostic_msgs", "DiagnosticStatus");
+ros_message!(
+    DiagnosticStatus,
+    DIAGNOSTIC_STATUS,
+    "diagnostic_msgs",
+    "DiagnosticStatus"
+);
 
 impl DiagnosticStatus {
     /// Level: all is well.
@@ -60,7 +68,12 @@ pub struct DiagnosticArray {
     pub status: Vec<DiagnosticStatus>,
 }
 
-ros_message!(DiagnosticArray, DIAGNOSTIC_ARRAY, "diagnostic_msgs", "DiagnosticArray");
+ros_message!(
+    DiagnosticArray,
+    DIAGNOSTIC_ARRAY,
+    "diagnostic_msgs",
+    "DiagnosticArray"
+);
 
 #[cfg(test)]
 mod tests {

@@ -44,7 +44,12 @@ pub struct WrenchStamped {
     pub wrench: Wrench,
 }
 
-ros_message!(WrenchStamped, WRENCH_STAMPED, "geometry_msgs", "WrenchStamped");
+ros_message!(
+    WrenchStamped,
+    WRENCH_STAMPED,
+    "geometry_msgs",
+    "WrenchStamped"
+);
 
 #[cfg(test)]
 mod tests {
@@ -52,7 +57,10 @@ mod tests {
 
     #[test]
     fn field_order_matches_msg() {
-        let w = Wrench { force: Vector3::new(1.0, 2.0, 3.0), torque: Vector3::new(4.0, 5.0, 6.0) };
+        let w = Wrench {
+            force: Vector3::new(1.0, 2.0, 3.0),
+            torque: Vector3::new(4.0, 5.0, 6.0),
+        };
         assert_eq!(
             serde_json::to_string(&w).unwrap(),
             r#"{"force":{"x":1.0,"y":2.0,"z":3.0},"torque":{"x":4.0,"y":5.0,"z":6.0}}"#

@@ -28,7 +28,11 @@ mod tests {
 
     #[test]
     fn field_order_matches_msg() {
-        let js = JointState { name: vec!["j".into()], position: vec![1.0], ..Default::default() };
+        let js = JointState {
+            name: vec!["j".into()],
+            position: vec![1.0],
+            ..Default::default()
+        };
         assert_eq!(
             serde_json::to_string(&js).unwrap(),
             r#"{"header":{"stamp":{"sec":0,"nanosec":0},"frame_id":""},"name":["j"],"position":[1.0],"velocity":[],"effort":[]}"#

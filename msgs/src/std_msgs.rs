@@ -18,7 +18,10 @@ ros_message!(Header, HEADER, "std_msgs", "Header");
 impl Header {
     /// A header with the given stamp and frame.
     pub fn new(stamp: Time, frame_id: impl Into<String>) -> Self {
-        Header { stamp, frame_id: frame_id.into() }
+        Header {
+            stamp,
+            frame_id: frame_id.into(),
+        }
     }
 }
 
@@ -48,7 +51,12 @@ pub struct MultiArrayDimension {
     pub stride: u32,
 }
 
-ros_message!(MultiArrayDimension, MULTI_ARRAY_DIMENSION, "std_msgs", "MultiArrayDimension");
+ros_message!(
+    MultiArrayDimension,
+    MULTI_ARRAY_DIMENSION,
+    "std_msgs",
+    "MultiArrayDimension"
+);
 
 /// `std_msgs/msg/MultiArrayLayout`.
 #[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -59,7 +67,12 @@ pub struct MultiArrayLayout {
     pub data_offset: u32,
 }
 
-ros_message!(MultiArrayLayout, MULTI_ARRAY_LAYOUT, "std_msgs", "MultiArrayLayout");
+ros_message!(
+    MultiArrayLayout,
+    MULTI_ARRAY_LAYOUT,
+    "std_msgs",
+    "MultiArrayLayout"
+);
 
 /// `std_msgs/msg/Float64MultiArray`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -70,7 +83,12 @@ pub struct Float64MultiArray {
     pub data: Vec<f64>,
 }
 
-ros_message!(Float64MultiArray, FLOAT64_MULTI_ARRAY, "std_msgs", "Float64MultiArray");
+ros_message!(
+    Float64MultiArray,
+    FLOAT64_MULTI_ARRAY,
+    "std_msgs",
+    "Float64MultiArray"
+);
 
 /// Why a [`Float64MultiArray`] does not follow the labelled convention.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -131,7 +149,11 @@ impl Float64MultiArray {
         for (label, values) in fields {
             let values = values.as_ref();
             let n = u32::try_from(values.len()).unwrap_or(u32::MAX);
-            out.layout.dim.push(MultiArrayDimension { label: label.into(), size: n, stride: n });
+            out.layout.dim.push(MultiArrayDimension {
+                label: label.into(),
+                size: n,
+                stride: n,
+            });
             out.data.extend_from_slice(values);
         }
         out
@@ -155,7 +177,10 @@ impl Float64MultiArray {
             sum += d.size as u64;
         }
         if sum != self.data.len() as u64 {
-            return Err(LabelledLayoutError::Length { sum, len: self.data.len() });
+            return Err(LabelledLayoutError::Length {
+                sum,
+                len: self.data.len(),
+            });
         }
         let mut start = 0usize;
         Ok(self
@@ -173,7 +198,11 @@ impl Float64MultiArray {
 
     /// The values of the first field named `label`, if the array follows the labelled convention.
     pub fn labelled_field(&self, label: &str) -> Option<&[f64]> {
-        self.labelled_fields().ok()?.into_iter().find(|(l, _)| *l == label).map(|(_, v)| v)
+        self.labelled_fields()
+            .ok()?
+            .into_iter()
+            .find(|(l, _)| *l == label)
+            .map(|(_, v)| v)
     }
 }
 
@@ -183,26 +212,52 @@ mod tests {
 
     #[test]
     fn labelled_layout_is_self_describing() {
-        let m = Float64MultiArray::labelled([("omega", &[1.0, 2.0][..]), ("s", &[3.0][..]), ("none", &[][..])]);
+        let m = Float64MultiArray::labelled([
+            ("omega", &[1.0, 2.0][..]),
+            ("s", &[3.0][..]),
+            ("none", &[][..]),
+        ]);
         assert_eq!(m.data, vec![1.0, 2.0, 3.0]);
         assert_eq!(m.layout.data_offset, 0);
         assert_eq!(
             m.layout.dim,
             vec![
-                MultiArrayDimension { label: "omega".into(), size: 2, stride: 2 },
-                MultiArrayDimension { label: "s".into(), size: 1, stride: 1 },
-                MultiArrayDimension { label: "none".into(), size: 0, stride: 0 },
+                MultiArrayDimension {
+                    label: "omega".into(),
+                    size: 2,
+                    stride: 2
+                },
+                MultiArrayDimension {
+                    label: "s".into(),
+                    size: 1,
+                    stride: 1
+                },
+                MultiArrayDimension {
+                    label: "none".into(),
+                    size: 0,
+                    stride: 0
+                },
             ]
         );
         let f = m.labelled_fields().unwrap();
-        assert_eq!(f, vec![("omega", &[1.0, 2.0][..]), ("s", &[3.0][..]), ("none", &[][..])]);
+        assert_eq!(
+            f,
+            vec![
+                ("omega", &[1.0, 2.0][..]),
+                ("s", &[3.0][..]),
+                ("none", &[][..])
+            ]
+        );
         assert_eq!(m.labelled_field("s"), Some(&[3.0][..]));
         assert_eq!(m.labelled_field("nope"), None);
     }
 
     #[test]
     fn labelled_accepts_vecs_and_strings() {
-        let v = vec![("a".to_string(), vec![1.0]), ("b".to_string(), vec![2.0, 3.0])];
+        let v = vec![
+            ("a".to_string(), vec![1.0]),
+            ("b".to_string(), vec![2.0, 3.0]),
+        ];
         let m = Float64MultiArray::labelled(v);
         assert_eq!(m.labelled_field("b"), Some(&[2.0, 3.0][..]));
     }
@@ -211,19 +266,33 @@ mod tests {
     fn labelled_fields_rejects_foreign_layouts() {
         let mut m = Float64MultiArray::labelled([("a", [1.0, 2.0])]);
         m.data.push(9.0);
-        assert_eq!(m.labelled_fields(), Err(LabelledLayoutError::Length { sum: 2, len: 3 }));
+        assert_eq!(
+            m.labelled_fields(),
+            Err(LabelledLayoutError::Length { sum: 2, len: 3 })
+        );
         // A standard row-major 2x2 layout: dim[0].stride = 4 ≠ size 2.
         let rm = Float64MultiArray {
             layout: MultiArrayLayout {
                 dim: vec![
-                    MultiArrayDimension { label: "rows".into(), size: 2, stride: 4 },
-                    MultiArrayDimension { label: "cols".into(), size: 2, stride: 2 },
+                    MultiArrayDimension {
+                        label: "rows".into(),
+                        size: 2,
+                        stride: 4,
+                    },
+                    MultiArrayDimension {
+                        label: "cols".into(),
+                        size: 2,
+                        stride: 2,
+                    },
                 ],
                 data_offset: 0,
             },
             data: vec![0.0; 4],
         };
-        assert!(matches!(rm.labelled_fields(), Err(LabelledLayoutError::Stride { .. })));
+        assert!(matches!(
+            rm.labelled_fields(),
+            Err(LabelledLayoutError::Stride { .. })
+        ));
         let msg = rm.labelled_fields().unwrap_err().to_string();
         assert!(msg.contains("'rows'"), "{msg}");
     }
@@ -236,6 +305,9 @@ mod tests {
             r#"{"layout":{"dim":[{"label":"x","size":1,"stride":1}],"data_offset":0},"data":[1.5]}"#
         );
         let h = Header::new(Time { sec: 3, nanosec: 4 }, "base");
-        assert_eq!(serde_json::to_string(&h).unwrap(), r#"{"stamp":{"sec":3,"nanosec":4},"frame_id":"base"}"#);
+        assert_eq!(
+            serde_json::to_string(&h).unwrap(),
+            r#"{"stamp":{"sec":3,"nanosec":4},"frame_id":"base"}"#
+        );
     }
 }

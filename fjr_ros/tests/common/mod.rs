@@ -58,7 +58,13 @@ pub fn clock(m: &Clock) -> Value {
 /// Distinct values in every field, extreme doubles, UTF-8.
 pub fn sample_joint_state() -> JointState {
     JointState {
-        header: Header::new(Time { sec: 1_700_000_000, nanosec: 123_456_789 }, "base_link"),
+        header: Header::new(
+            Time {
+                sec: 1_700_000_000,
+                nanosec: 123_456_789,
+            },
+            "base_link",
+        ),
         name: vec!["joint_1".into(), "joint_2 ✓".into()],
         position: vec![0.25, -1.5],
         velocity: vec![f64::MAX, f64::MIN_POSITIVE],
@@ -67,15 +73,28 @@ pub fn sample_joint_state() -> JointState {
 }
 pub fn sample_wrench() -> WrenchStamped {
     WrenchStamped {
-        header: Header::new(Time { sec: -2, nanosec: 7 }, "tool0"),
-        wrench: Wrench { force: Vector3::new(1.25, -2.5, 3.75), torque: Vector3::new(-4.125, 5.0625, 1e300) },
+        header: Header::new(
+            Time {
+                sec: -2,
+                nanosec: 7,
+            },
+            "tool0",
+        ),
+        wrench: Wrench {
+            force: Vector3::new(1.25, -2.5, 3.75),
+            torque: Vector3::new(-4.125, 5.0625, 1e300),
+        },
     }
 }
 pub fn sample_mode() -> StringMsg {
     StringMsg::from("RUNNING — compliant ✓")
 }
 pub fn sample_terms() -> Float64MultiArray {
-    Float64MultiArray::labelled([("omega", &[0.5][..]), ("s", &[1.0, -2.0][..]), ("θ_d", &[3.0, 4.0][..])])
+    Float64MultiArray::labelled([
+        ("omega", &[0.5][..]),
+        ("s", &[1.0, -2.0][..]),
+        ("θ_d", &[3.0, 4.0][..]),
+    ])
 }
 pub fn sample_diagnostics() -> DiagnosticArray {
     DiagnosticArray {
@@ -86,20 +105,38 @@ pub fn sample_diagnostics() -> DiagnosticArray {
                 name: "fjr_controller: loop".into(),
                 message: "overrun".into(),
                 hardware_id: "fjr-sim".into(),
-                values: vec![KeyValue::new("overruns", 3), KeyValue::new("period_us", 1000.5)],
+                values: vec![
+                    KeyValue::new("overruns", 3),
+                    KeyValue::new("period_us", 1000.5),
+                ],
             },
-            DiagnosticStatus { level: DiagnosticStatus::STALE, name: "b".into(), ..Default::default() },
+            DiagnosticStatus {
+                level: DiagnosticStatus::STALE,
+                name: "b".into(),
+                ..Default::default()
+            },
         ],
     }
 }
 pub fn sample_clock() -> Clock {
-    Clock { clock: Time { sec: 1234, nanosec: 567_000_000 } }
+    Clock {
+        clock: Time {
+            sec: 1234,
+            nanosec: 567_000_000,
+        },
+    }
 }
 
 /// What rclpy_probe.py publishes.
 pub fn rclpy_wrench() -> WrenchStamped {
     WrenchStamped {
-        header: Header::new(Time { sec: -7, nanosec: 999_999_999 }, "tool0 ✓"),
+        header: Header::new(
+            Time {
+                sec: -7,
+                nanosec: 999_999_999,
+            },
+            "tool0 ✓",
+        ),
         wrench: Wrench {
             force: Vector3::new(1.5, -0.0, f64::NAN),
             torque: Vector3::new(f64::MAX, 5e-324, f64::NEG_INFINITY),
@@ -108,7 +145,13 @@ pub fn rclpy_wrench() -> WrenchStamped {
 }
 pub fn rclpy_joint_state() -> JointState {
     JointState {
-        header: Header::new(Time { sec: 2_000_000_000, nanosec: 1 }, ""),
+        header: Header::new(
+            Time {
+                sec: 2_000_000_000,
+                nanosec: 1,
+            },
+            "",
+        ),
         name: vec!["joint_1".into(), "gelenk_ü".into(), "".into()],
         position: vec![0.1, -0.2, 0.3],
         velocity: vec![],
