@@ -299,3 +299,127 @@ fn plant_with_use_sim_time_follows_an_external_clock() {
         );
     }
 }
+
+/// Waits (with a deadline) until the plant's /diagnostics message satisfies `pred`.
+async fn wait_for_plant_diag(
+    sub: &ros2_client::Subscription<fjr_msgs::DiagnosticArray>,
+    what: &str,
+    pred: impl Fn(&fjr_msgs::DiagnosticStatus) -> bool,
+) -> fjr_msgs::DiagnosticStatus {
+    let deadline = std::time::Duration::from_secs(20);
+    tokio::time::timeout(deadline, async {
+        loop {
+            let Ok((d, _)) = sub.async_take().await else {
+                continue;
+            };
+            if let Some(s) = d
+                .status
+                .into_iter()
+                .find(|s| s.name.starts_with("fjr_plant_node") && pred(s))
+            {
+                return s;
+            }
+        }
+    })
+    .await
+    .unwrap_or_else(|_| panic!("plant diagnostics never showed: {what}"))
+}
+
+fn diag_value<'a>(s: &'a fjr_msgs::DiagnosticStatus, key: &str) -> &'a str {
+    s.values
+        .iter()
+        .find(|kv| kv.key == key)
+        .map(|kv| kv.value.as_str())
+        .unwrap_or("")
+}
+
+#[test]
+fn plant_watchdog_brakes_when_the_controller_dies_and_recovers_when_it_returns() {
+    if !isolate_or_reexec(
+        "plant_watchdog_brakes_when_the_controller_dies_and_recovers_when_it_returns",
+    ) {
+        return;
+    }
+    let mut o = opts(&["regulation"], 60.0, 66);
+    o.lockstep = false;
+    o.plant_overrides = vec![("diagnostics_period".into(), "0.05".into())];
+    let p = resolve(&o).unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        use fjr_controller_node::node::ControllerNode;
+        use fjr_plant_node::node::PlantNode;
+        let ctx = fjr_ros::context::create_context_in_domain(66).unwrap();
+        let id = |n: &str| NodeIdentity::from_args(&RosArgs::default(), n, "/").unwrap();
+        let mut obs = ctx
+            .new_node(
+                id("observer").node_name().unwrap(),
+                ros2_client::NodeOptions::new().enable_rosout(false),
+            )
+            .unwrap();
+        let diag = topics::subscription::<fjr_msgs::DiagnosticArray>(
+            &mut obs,
+            &id("observer"),
+            "/diagnostics",
+            &state_qos(),
+        )
+        .unwrap();
+
+        let (plant_stop_tx, plant_stop) = watch::channel(false);
+        let plant = PlantNode::new(&ctx, id("fjr_plant_node"), p.plant.clone()).unwrap();
+        let plant_task = tokio::spawn(plant.run(plant_stop, None));
+        wait_for_plant_diag(&diag, "braked before any command", |s| {
+            diag_value(s, "phase").starts_with("braked")
+        })
+        .await;
+
+        // A controller comes, runs a while, and dies.
+        let (c1_tx, c1_rx) = watch::channel(false);
+        let c1 = tokio::spawn(
+            ControllerNode::new(&ctx, id("fjr_controller_node"), p.controller.clone())
+                .unwrap()
+                .run(c1_rx),
+        );
+        let running = wait_for_plant_diag(&diag, "running", |s| {
+            diag_value(s, "phase") == "running"
+                && diag_value(s, "steps").parse::<u64>().unwrap_or(0) > 200
+        })
+        .await;
+        assert_eq!(diag_value(&running, "watchdog_trips"), "0");
+        c1_tx.send(true).unwrap();
+        c1.await.unwrap().unwrap();
+        let tripped = wait_for_plant_diag(&diag, "watchdog", |s| {
+            diag_value(s, "phase").starts_with("watchdog")
+        })
+        .await;
+        assert_eq!(tripped.level, fjr_msgs::DiagnosticStatus::ERROR);
+        assert_eq!(diag_value(&tripped, "watchdog_trips"), "1");
+
+        // Another controller takes over: the plant runs again.
+        let (c2_tx, c2_rx) = watch::channel(false);
+        let c2 = tokio::spawn(
+            ControllerNode::new(&ctx, id("fjr_controller_node"), p.controller.clone())
+                .unwrap()
+                .run(c2_rx),
+        );
+        wait_for_plant_diag(&diag, "running again", |s| {
+            diag_value(s, "phase") == "running"
+        })
+        .await;
+        c2_tx.send(true).unwrap();
+        c2.await.unwrap().unwrap();
+        wait_for_plant_diag(&diag, "second trip", |s| {
+            diag_value(s, "watchdog_trips") == "2"
+        })
+        .await;
+        plant_stop_tx.send(true).unwrap();
+        let summary = plant_task.await.unwrap().unwrap();
+        assert_eq!(summary.counters.watchdog_trips, 2, "{summary:?}");
+        assert_eq!(summary.phase, fjr_plant_node::logic::Phase::Watchdog);
+        drop(diag);
+        drop(obs);
+    });
+}

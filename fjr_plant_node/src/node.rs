@@ -362,7 +362,11 @@ impl PlantNode {
                     None => {
                         // Unanswered: publish the same state again (it may have been sent before the
                         // controller matched). Time stands still while the controller is silent.
-                        self.drain_inputs(self.logic.t());
+                        if self.drain_inputs(self.logic.t()) == Some(stamp) {
+                            // The answer was waiting in the queue after all (drain_inputs applied it).
+                            self.stats.waiting_since = None;
+                            break;
+                        }
                         self.publish_state(stamp, self.logic.t(), &tau);
                         let since = *self.stats.waiting_since.get_or_insert(now_wall);
                         if self.logic.phase() == Phase::Running && now_wall - since > watchdog {
