@@ -423,3 +423,101 @@ fn plant_watchdog_brakes_when_the_controller_dies_and_recovers_when_it_returns()
         drop(obs);
     });
 }
+
+#[test]
+fn bad_torque_commands_are_rejected_counted_and_never_integrated() {
+    if !isolate_or_reexec("bad_torque_commands_are_rejected_counted_and_never_integrated") {
+        return;
+    }
+    let mut o = opts(&["regulation"], 60.0, 67);
+    o.plant_overrides = vec![("diagnostics_period".into(), "0.05".into())];
+    let p = resolve(&o).unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        use fjr_msgs::JointState;
+        use fjr_plant_node::node::PlantNode;
+        let ctx = fjr_ros::context::create_context_in_domain(67).unwrap();
+        let id = |n: &str| NodeIdentity::from_args(&RosArgs::default(), n, "/").unwrap();
+        // The test plays the controller.
+        let mut me = ctx
+            .new_node(
+                id("fake_controller").node_name().unwrap(),
+                ros2_client::NodeOptions::new().enable_rosout(false),
+            )
+            .unwrap();
+        let states = topics::subscription::<JointState>(
+            &mut me,
+            &id("fake_controller"),
+            "joint_states",
+            &state_qos(),
+        )
+        .unwrap();
+        let cmd = topics::publisher::<JointState>(
+            &mut me,
+            &id("fake_controller"),
+            "fjr/torque_cmd",
+            &state_qos(),
+        )
+        .unwrap();
+        let diag = topics::subscription::<fjr_msgs::DiagnosticArray>(
+            &mut me,
+            &id("fake_controller"),
+            "/diagnostics",
+            &state_qos(),
+        )
+        .unwrap();
+        let (stop_tx, stop) = watch::channel(false);
+        let plant = PlantNode::new(&ctx, id("fjr_plant_node"), p.plant.clone()).unwrap();
+        let task = tokio::spawn(plant.run(stop, None));
+        let (first, _) = states.async_take().await.unwrap();
+        let stamp = first.header.stamp;
+        assert_eq!(stamp, Time::ZERO, "lockstep starts at t = 0");
+        let good = fjr_msgs::convert::torque_command(stamp, &Vector2::new(24.0, 3.0));
+        let mut nan = good.clone();
+        nan.effort[1] = f64::NAN;
+        let mut short = good.clone();
+        short.effort.pop();
+        let mut names = good.clone();
+        names.name = vec!["shoulder".into(), "elbow".into()];
+        let mut inf = good.clone();
+        inf.effort[0] = f64::INFINITY;
+        for bad in [nan, short, names, inf] {
+            cmd.publish(bad).unwrap();
+        }
+        let s = wait_for_plant_diag(&diag, "4 rejected commands", |s| {
+            diag_value(s, "rejected_torque_commands") == "4"
+        })
+        .await;
+        assert_eq!(
+            diag_value(&s, "steps"),
+            "0",
+            "a rejected command must not advance the plant"
+        );
+        assert_eq!(diag_value(&s, "torque_commands"), "0");
+        assert!(
+            diag_value(&s, "phase").starts_with("braked"),
+            "still braked: {}",
+            diag_value(&s, "phase")
+        );
+        // The valid answer is applied: the plant advances to t = 1 ms.
+        cmd.publish(good).unwrap();
+        loop {
+            let (js, _) = states.async_take().await.unwrap();
+            if js.header.stamp > stamp {
+                assert_eq!(js.header.stamp, Time::from_nanos(1_000_000));
+                assert!(js.position.iter().all(|x| x.is_finite()));
+                break;
+            }
+        }
+        stop_tx.send(true).unwrap();
+        let summary = task.await.unwrap().unwrap();
+        assert_eq!(summary.counters.rejected_commands, 4);
+        assert_eq!(summary.counters.commands, 1);
+        drop((states, cmd, diag));
+        drop(me);
+    });
+}
