@@ -273,6 +273,7 @@ impl PlantNode {
     ) -> Result<PlantSummary> {
         let dt = self.logic.dt();
         let period = Duration::from_secs_f64(dt);
+        reduce_timer_slack();
         let start = Instant::now();
         let mut next = start;
         let mut next_diag = 0.0;
@@ -562,5 +563,16 @@ impl PlantNode {
             waiting_since: s.waiting_since,
             ..Default::default()
         };
+    }
+}
+
+/// Linux lets a sleeping thread wake up to 50 µs late by default ("timer slack"), which at 1 kHz is
+/// 5 % of the period on every tick; a loop thread asks for 1 ns. Best effort: failure leaves the
+/// default, visible as lateness in /diagnostics.
+fn reduce_timer_slack() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: PR_SET_TIMERSLACK takes an integer argument and affects only the calling thread.
+    unsafe {
+        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
     }
 }
