@@ -521,3 +521,64 @@ fn bad_torque_commands_are_rejected_counted_and_never_integrated() {
         drop(me);
     });
 }
+
+#[test]
+fn ros2_control_output_carries_the_commanded_torque() {
+    if !isolate_or_reexec("ros2_control_output_carries_the_commanded_torque") {
+        return;
+    }
+    let mut o = opts(&["regulation"], 1.0, 68);
+    o.controller_overrides = vec![("ros2_control.enabled".into(), "true".into())];
+    let p = resolve(&o).unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    let (r, got) = rt.block_on(async {
+        let ctx = fjr_ros::context::create_context_in_domain(68).unwrap();
+        let id =
+            NodeIdentity::from_args(&RosArgs::default(), "forward_command_controller_stub", "/")
+                .unwrap();
+        let mut node = ctx
+            .new_node(
+                id.node_name().unwrap(),
+                ros2_client::NodeOptions::new().enable_rosout(false),
+            )
+            .unwrap();
+        let sub = topics::subscription::<fjr_msgs::Float64MultiArray>(
+            &mut node,
+            &id,
+            "/effort_controller/commands",
+            &state_qos(),
+        )
+        .unwrap();
+        let collector = tokio::spawn(async move {
+            let mut got = Vec::new();
+            while let Ok(Ok((m, _))) =
+                tokio::time::timeout(std::time::Duration::from_secs(1), sub.async_take()).await
+            {
+                got.push(m.data);
+            }
+            got
+        });
+        let (_tx, rx) = watch::channel(false);
+        let r = launch(&o, p, rx).await.unwrap();
+        let got = collector.await.unwrap();
+        drop(node);
+        (r, got)
+    });
+    assert!(got.len() > 100, "received {} commands", got.len());
+    let sent: Vec<[f64; 2]> = r
+        .samples
+        .iter()
+        .map(|s| [s.out.tau.x, s.out.tau.y])
+        .collect();
+    for d in &got {
+        assert_eq!(d.len(), 2);
+        assert!(
+            sent.contains(&[d[0], d[1]]),
+            "{d:?} is not a torque the controller commanded"
+        );
+    }
+}
