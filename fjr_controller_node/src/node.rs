@@ -22,6 +22,15 @@ use tokio::sync::watch;
 /// The base frame the plant reports wrenches in.
 pub const BASE_FRAME: &str = "base_link";
 
+/// A received message turned into one part of a measurement, or why it was refused.
+fn read<M>(
+    r: ros2_client::ReadResult<(M, ros2_client::MessageInfo)>,
+    convert: impl FnOnce(&M) -> Result<(Time, Part), fjr_msgs::convert::Reject>,
+) -> Result<(Time, Part), String> {
+    let (m, _) = r.map_err(|e| format!("unreadable: {e:?}"))?;
+    convert(&m).map_err(|e| e.to_string())
+}
+
 fn check(p: &ParamSet) -> Result<(), ParamError> {
     controller_config(p).map(|_| ())
 }
@@ -134,25 +143,16 @@ impl ControllerNode {
                 biased;
                 _ = stop.changed() => if *stop.borrow() { break },
                 r = self.joint_sub.async_take() => {
-                    let t = now();
-                    match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| joint_state_pv(&m).map(|(q, dq)| (m.header.stamp, Part::Link(q, dq))).map_err(|e| e.to_string())) {
-                        Ok((s, p)) => self.feed(s, p, t),
-                        Err(e) => self.rejected("joint_states", &e),
-                    }
+                    let p = read(r, |m| joint_state_pv(m).map(|(q, dq)| (m.header.stamp, Part::Link(q, dq))));
+                    self.on_input("joint_states", p, now());
                 }
                 r = self.motor_sub.async_take() => {
-                    let t = now();
-                    match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| joint_state_pv(&m).map(|(th, dth)| (m.header.stamp, Part::Motor(th, dth))).map_err(|e| e.to_string())) {
-                        Ok((s, p)) => self.feed(s, p, t),
-                        Err(e) => self.rejected("motor_states", &e),
-                    }
+                    let p = read(r, |m| joint_state_pv(m).map(|(th, dth)| (m.header.stamp, Part::Motor(th, dth))));
+                    self.on_input("motor_states", p, now());
                 }
                 r = self.wrench_sub.async_take() => {
-                    let t = now();
-                    match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| wrench_force(&m, BASE_FRAME).map(|f| (m.header.stamp, Part::Wrench(f))).map_err(|e| e.to_string())) {
-                        Ok((s, p)) => self.feed(s, p, t),
-                        Err(e) => self.rejected("fjr/wrench", &e),
-                    }
+                    let p = read(r, |m| wrench_force(m, BASE_FRAME).map(|f| (m.header.stamp, Part::Wrench(f))));
+                    self.on_input("fjr/wrench", p, now());
                 }
                 _ = tick.tick() => {
                     let t = now();
@@ -174,13 +174,18 @@ impl ControllerNode {
         Ok(summary)
     }
 
-    fn rejected(&mut self, topic: &str, e: &str) {
-        self.logic.reject();
-        log_rejected(
-            &format!("message on {topic}"),
-            &e,
-            self.logic.counters().rejected,
-        );
+    fn on_input(&mut self, topic: &str, part: Result<(Time, Part), String>, t_received: f64) {
+        match part {
+            Ok((stamp, p)) => self.feed(stamp, p, t_received),
+            Err(e) => {
+                self.logic.reject();
+                log_rejected(
+                    &format!("message on {topic}"),
+                    &e,
+                    self.logic.counters().rejected,
+                );
+            }
+        }
     }
 
     fn apply_params(&mut self) {
