@@ -59,7 +59,11 @@ fn panel(
     if !lo.is_finite() {
         (lo, hi) = (-1.0, 1.0);
     }
-    let pad = ((hi - lo) * 0.08).max(1e-6);
+    if hi - lo < 1e-9 {
+        // A constant series (e.g. e_o of a baseline without observer): give the axis a readable span.
+        (lo, hi) = (lo - 1.0, hi + 1.0);
+    }
+    let pad = (hi - lo) * 0.08;
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 20))
         .margin(8)

@@ -5,7 +5,7 @@
 //! [`plant_config`] and [`controller_config`] turn a validated [`ParamSet`] into domain types and check
 //! the rules that involve several parameters.
 
-use crate::controller::{ControllerConfig, Law, ObserverInit, SBracket, UnifiedGains};
+use crate::controller::{ControllerConfig, Law, ObserverInit, RrcSettings, SBracket, UnifiedGains};
 use crate::force::{ForceEvent, ForceSchedule};
 use crate::model::{FjrParams, FjrState};
 use crate::params::{
@@ -105,8 +105,8 @@ pub static CONTROLLER_PARAMS: &[ParamSpec] = &{
     let s = shared_params!();
     [
         s[0], s[1], s[2], s[3],
-        p("law", T::String, D::Str("unified"), Rule::OneOf(&["unified", "unified_no_s", "motor_pd"]), "", FIXED,
-          "`unified`: Eqs.(6)–(25); `unified_no_s`: the same without s (Fig.3 comparison); `motor_pd`: Tomei's motor PD with gravity compensation (ref. [5])."),
+        p("law", T::String, D::Str("unified"), Rule::OneOf(&["unified", "unified_no_s", "motor_pd", "rrc"]), "", FIXED,
+          "`unified`: Eqs.(6)–(25); `unified_no_s`: the same without s (Fig.3 comparison); `motor_pd`: Tomei's motor PD with gravity compensation (ref. [5]); `rrc`: resonance ratio control (ref. [16], our gains, see rrc.*)."),
         p("desired_position", V2, D::Doubles(&[std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_6]), Rule::Finite, "rad", RT, "q_d, Eq.(60)."),
         p("force_region.radius", T::Double, D::Double(2.0), Rule::Positive, "N", RT, "R, Eq.(6)."),
         p("force_region.kappa", T::Double, D::Double(10.0), Rule::Positive, "1/N²", RT, "κ, Eq.(7)."),
@@ -148,6 +148,10 @@ pub static CONTROLLER_PARAMS: &[ParamSpec] = &{
         p("mode.vibration_suppression_above", T::Double, D::Double(0.9), Rule::Range(0.0, 1.0), "", RT, "Mode is `vibration_suppression` when ω ≥ this."),
         p("motor_pd.k_p", V2, D::Doubles(&[100.0, 100.0]), Rule::Positive, "N·m/rad", RT, "K_P of the motor PD baseline."),
         p("motor_pd.k_d", V2, D::Doubles(&[20.0, 20.0]), Rule::Positive, "N·m·s/rad", RT, "K_D of the motor PD baseline."),
+        p("rrc.resonance_ratio", T::Double, D::Double(2.23606797749979), Rule::Range(1.0001, 100.0), "", RT,
+          "RRC baseline: resonance ratio H imposed by torsion-torque feedback; √5 places a critically damped double pole pair at the antiresonance."),
+        p("rrc.load_inertia", V2, D::Doubles(&[2.006410161513775, 0.58]), Rule::Positive, "kg·m²", RT,
+          "RRC baseline: link inertia each joint sees, M_ii(q_d) of Table 1 at Eq.(60)'s q_d."),
         p("state_timeout", T::Double, D::Double(0.1), Rule::Positive, "s", RT, "A state older than this (or none for this long) is stale: the controller stops commanding."),
         p("ros2_control.enabled", T::Bool, D::Bool(false), Rule::None, "", FIXED, "Also publish τ as std_msgs/Float64MultiArray for forward_command_controller."),
         p("ros2_control.topic", T::String, D::Str("/effort_controller/commands"), Rule::None, "", FIXED, "Topic of the ros2_control output."),
@@ -269,6 +273,7 @@ pub fn controller_config(p: &ParamSet) -> Result<ControllerConfig, ParamError> {
     let law = match p.str("law") {
         "unified_no_s" => Law::UnifiedNoS,
         "motor_pd" => Law::MotorPd,
+        "rrc" => Law::Rrc,
         _ => Law::Unified,
     };
     let gains = UnifiedGains {
@@ -344,6 +349,10 @@ pub fn controller_config(p: &ParamSet) -> Result<ControllerConfig, ParamError> {
         omega_fall_time_constant: p.f64("omega_filter.fall_time_constant"),
         mode_thresholds: thresholds,
         motor_pd: (p.vec2("motor_pd.k_p"), p.vec2("motor_pd.k_d")),
+        rrc: RrcSettings {
+            resonance_ratio: p.f64("rrc.resonance_ratio"),
+            load_inertia: p.vec2("rrc.load_inertia"),
+        },
     })
 }
 

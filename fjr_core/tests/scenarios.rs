@@ -230,6 +230,23 @@ fn motor_pd_baseline_regulates_without_compliance() {
 }
 
 #[test]
+fn rrc_baseline_regulates_without_overshoot_but_slower_than_unified() {
+    // The paper's Fig.3: RRC settles later (≈ 4.2 s there) and without overshoot.
+    let (_, rrc) = run(&scenario(&["regulation", "rrc"], &[], 10.0));
+    let (_, unified) = run(&scenario(&["regulation"], &[], 10.0));
+    assert!(rrc.diverged.is_none());
+    for i in 0..2 {
+        assert!(rrc.overshoot_pct[i] < 1.0, "{}", rrc.table());
+        assert!(
+            rrc.settling_time[i].unwrap() > unified.settling_time[i].unwrap(),
+            "{}",
+            rrc.table()
+        );
+        assert!(rrc.final_error[i] < 1e-3, "{}", rrc.table());
+    }
+}
+
+#[test]
 fn mis_estimated_gravity_sags_but_stays_bounded() {
     // Zero initial gravity estimates: Γ_q = 5e-4 is too small to learn them in 10 s, so the links sag
     // (paper-notes); the loop must stay bounded and the error must be much larger than with nominal.
