@@ -14,7 +14,7 @@ use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::node_params::{self, LiveParams};
 use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
-use fjr_ros::topics;
+use fjr_ros::topics::{self, take_all};
 use ros2_client::{Context, Node, Publisher, Subscription};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -220,49 +220,32 @@ impl PlantNode {
             );
         }
         let mut newest = None;
-        loop {
-            match self.torque_sub.take() {
-                Ok(Some((msg, _))) => match joint_state_effort(&msg) {
-                    Ok(tau) => {
-                        self.logic.command(tau, now);
-                        newest = Some(msg.header.stamp);
-                    }
-                    Err(e) => {
-                        self.logic.reject_command();
-                        log_rejected(
-                            "torque command",
-                            &e,
-                            self.logic.counters().rejected_commands,
-                        );
-                    }
-                },
-                Ok(None) => break,
-                Err(e) => {
-                    self.logic.reject_command();
-                    log::warn!("torque command could not be read: {e:?}");
+        let logic = &mut self.logic;
+        take_all(
+            &self.torque_sub,
+            |m| joint_state_effort(m).map(|tau| (tau, m.header.stamp)),
+            |r| match r {
+                Ok((tau, stamp)) => {
+                    logic.command(tau, now);
+                    newest = Some(stamp);
                 }
-            }
-        }
-        loop {
-            match self.wrench_sub.take() {
-                Ok(Some((msg, _))) => match wrench_force(&msg, BASE_FRAME) {
-                    Ok(f) => self.logic.inject_wrench(f, now),
-                    Err(e) => {
-                        self.logic.reject_wrench();
-                        log_rejected(
-                            "injected wrench",
-                            &e,
-                            self.logic.counters().rejected_wrenches,
-                        );
-                    }
-                },
-                Ok(None) => break,
                 Err(e) => {
-                    self.logic.reject_wrench();
-                    log::warn!("injected wrench could not be read: {e:?}");
+                    logic.reject_command();
+                    log_rejected("torque command", &e, logic.counters().rejected_commands);
                 }
-            }
-        }
+            },
+        );
+        take_all(
+            &self.wrench_sub,
+            |m| wrench_force(m, BASE_FRAME),
+            |r| match r {
+                Ok(f) => logic.inject_wrench(f, now),
+                Err(e) => {
+                    logic.reject_wrench();
+                    log_rejected("injected wrench", &e, logic.counters().rejected_wrenches);
+                }
+            },
+        );
         newest
     }
 

@@ -105,3 +105,20 @@ pub fn subscription<T: RosMessage + DeserializeOwned + 'static>(
     let abs = id.resolve(topic).map_err(ResolveError::from)?;
     subscription_abs(node, &abs, qos)
 }
+
+/// Takes every pending message of `sub` without blocking and hands each to `on`, converted and
+/// validated by `convert`, or with the reason it was refused (an unreadable sample counts as
+/// refused too). A loop that must never wait drains its inputs this way once per period.
+pub fn take_all<M: 'static + DeserializeOwned, T, E: std::fmt::Display>(
+    sub: &Subscription<M>,
+    convert: impl Fn(&M) -> Result<T, E>,
+    mut on: impl FnMut(Result<T, String>),
+) {
+    loop {
+        match sub.take() {
+            Ok(Some((m, _))) => on(convert(&m).map_err(|e| e.to_string())),
+            Ok(None) => break,
+            Err(e) => on(Err(format!("unreadable sample: {e:?}"))),
+        }
+    }
+}
