@@ -36,13 +36,29 @@ fn opts(overlays: &[&str], duration: f64, domain: u16) -> LaunchOptions {
     }
 }
 
-fn run(o: &LaunchOptions) -> LaunchResult {
-    let p = resolve(o).unwrap();
-    let rt = tokio::runtime::Builder::new_multi_thread()
+fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
+        .unwrap()
+}
+
+/// A helper node of the test itself (a user's script, a fake peer), in the root namespace.
+fn side_node(ctx: &ros2_client::Context, name: &str) -> (NodeIdentity, ros2_client::Node) {
+    let id = NodeIdentity::from_args(&RosArgs::default(), name, "/").unwrap();
+    let node = ctx
+        .new_node(
+            id.node_name().unwrap(),
+            ros2_client::NodeOptions::new().enable_rosout(false),
+        )
         .unwrap();
+    (id, node)
+}
+
+fn run(o: &LaunchOptions) -> LaunchResult {
+    let p = resolve(o).unwrap();
+    let rt = runtime();
     let (_tx, rx) = watch::channel(false);
     rt.block_on(launch(o, p, rx)).unwrap()
 }
@@ -162,22 +178,12 @@ fn wrench_injected_by_a_third_node_causes_the_transition() {
     }
     let o = opts(&["regulation"], 8.0, 64);
     let p = resolve(&o).unwrap();
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
+    let rt = runtime();
     let r = rt.block_on(async {
         // A third node, like a user's script: it follows /clock and pushes the tip with 3 N from
         // t = 4 s to 5 s of simulated time.
         let ctx = fjr_ros::context::create_context_in_domain(64).unwrap();
-        let id = NodeIdentity::from_args(&RosArgs::default(), "pusher", "/").unwrap();
-        let mut node = ctx
-            .new_node(
-                id.node_name().unwrap(),
-                ros2_client::NodeOptions::new().enable_rosout(false),
-            )
-            .unwrap();
+        let (id, mut node) = side_node(&ctx, "pusher");
         let clock = topics::subscription::<Clock>(&mut node, &id, "/clock", &clock_qos()).unwrap();
         let push =
             topics::publisher::<WrenchStamped>(&mut node, &id, "fjr/wrench_cmd", &state_qos())
@@ -243,22 +249,12 @@ fn plant_with_use_sim_time_follows_an_external_clock() {
     o.lockstep = false;
     o.plant_overrides = vec![("use_sim_time".into(), "true".into())];
     let p = resolve(&o).unwrap();
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
+    let rt = runtime();
     let (r, published) = rt.block_on(async {
         // An external clock (as Gazebo or `ros2 bag play --clock` would be) starting at 100 s and
         // advancing in 10 ms ticks.
         let ctx = fjr_ros::context::create_context_in_domain(65).unwrap();
-        let id = NodeIdentity::from_args(&RosArgs::default(), "external_clock", "/").unwrap();
-        let mut node = ctx
-            .new_node(
-                id.node_name().unwrap(),
-                ros2_client::NodeOptions::new().enable_rosout(false),
-            )
-            .unwrap();
+        let (id, mut node) = side_node(&ctx, "external_clock");
         let clock = fjr_ros::sim_clock::ClockPublisher::new(&mut node, &id).unwrap();
         let (stop_tx, mut stop_rx) = watch::channel(false);
         let ticker = tokio::spawn(async move {
@@ -344,22 +340,13 @@ fn plant_watchdog_brakes_when_the_controller_dies_and_recovers_when_it_returns()
     o.lockstep = false;
     o.plant_overrides = vec![("diagnostics_period".into(), "0.05".into())];
     let p = resolve(&o).unwrap();
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
+    let rt = runtime();
     rt.block_on(async {
         use fjr_controller_node::node::ControllerNode;
         use fjr_plant_node::node::PlantNode;
         let ctx = fjr_ros::context::create_context_in_domain(66).unwrap();
         let id = |n: &str| NodeIdentity::from_args(&RosArgs::default(), n, "/").unwrap();
-        let mut obs = ctx
-            .new_node(
-                id("observer").node_name().unwrap(),
-                ros2_client::NodeOptions::new().enable_rosout(false),
-            )
-            .unwrap();
+        let (_, mut obs) = side_node(&ctx, "observer");
         let diag = topics::subscription::<fjr_msgs::DiagnosticArray>(
             &mut obs,
             &id("observer"),
@@ -432,23 +419,14 @@ fn bad_torque_commands_are_rejected_counted_and_never_integrated() {
     let mut o = opts(&["regulation"], 60.0, 67);
     o.plant_overrides = vec![("diagnostics_period".into(), "0.05".into())];
     let p = resolve(&o).unwrap();
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
+    let rt = runtime();
     rt.block_on(async {
         use fjr_msgs::JointState;
         use fjr_plant_node::node::PlantNode;
         let ctx = fjr_ros::context::create_context_in_domain(67).unwrap();
         let id = |n: &str| NodeIdentity::from_args(&RosArgs::default(), n, "/").unwrap();
         // The test plays the controller.
-        let mut me = ctx
-            .new_node(
-                id("fake_controller").node_name().unwrap(),
-                ros2_client::NodeOptions::new().enable_rosout(false),
-            )
-            .unwrap();
+        let (_, mut me) = side_node(&ctx, "fake_controller");
         let states = topics::subscription::<JointState>(
             &mut me,
             &id("fake_controller"),
@@ -530,22 +508,10 @@ fn ros2_control_output_carries_the_commanded_torque() {
     let mut o = opts(&["regulation"], 1.0, 68);
     o.controller_overrides = vec![("ros2_control.enabled".into(), "true".into())];
     let p = resolve(&o).unwrap();
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
+    let rt = runtime();
     let (r, got) = rt.block_on(async {
         let ctx = fjr_ros::context::create_context_in_domain(68).unwrap();
-        let id =
-            NodeIdentity::from_args(&RosArgs::default(), "forward_command_controller_stub", "/")
-                .unwrap();
-        let mut node = ctx
-            .new_node(
-                id.node_name().unwrap(),
-                ros2_client::NodeOptions::new().enable_rosout(false),
-            )
-            .unwrap();
+        let (id, mut node) = side_node(&ctx, "forward_command_controller_stub");
         let sub = topics::subscription::<fjr_msgs::Float64MultiArray>(
             &mut node,
             &id,
