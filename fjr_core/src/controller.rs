@@ -771,6 +771,83 @@ mod tests {
         }
     }
 
+    fn paper_config() -> ControllerConfig {
+        crate::config::controller_config(&crate::params::ParamSet::defaults(
+            crate::config::CONTROLLER_PARAMS,
+        ))
+        .unwrap()
+    }
+
+    /// Eqs.(20)–(25) and (10) over two updates, recomputed by hand (scalars, joint 1) from the printed
+    /// equations, independently of the vector code.
+    #[test]
+    fn two_updates_follow_eqs_10_and_20_to_25_by_hand() {
+        let mut cfg = paper_config();
+        cfg.torque_limit = None;
+        let (dt, lo, lt, ko, kth, k, tc) = (1e-3, 100.0, 2.0, 80.0, 50.0, 100.0, 0.005);
+        let (b, d, bo) = (1.5, 0.2, 1.5);
+        let (gq, gth_b, gth_d, gbo) = (5e-4, 1e-3, 5e-3, 1e-3);
+        let mut c = Controller::new(cfg);
+        let m1 = Measurement {
+            q: Vector2::new(0.1, 0.2),
+            dq: Vector2::new(0.3, -0.1),
+            theta: Vector2::new(0.35, 0.25),
+            dtheta: Vector2::new(0.5, 0.1),
+            f_e: Vector2::zeros(),
+        };
+        let o1 = c.update(&m1);
+        // First update: θ̂_d(0) = θ_d(0), φ(0) = 0 ⇒ e_o = 0, θ̂̇_d = 0, θ̂̈_d = 0.
+        let td = o1.terms.theta_d.x;
+        assert_eq!(o1.terms.e_o.x, 0.0);
+        let e_th = m1.theta.x - td; // ê_θ
+        let dthr = -lt * e_th; // θ̂̇_r, Eq.(23)
+        let ddthr = -lt * m1.dtheta.x; // θ̂̈_r
+        let es = m1.dtheta.x - dthr; // ê_sθ, Eq.(22)
+        let spring = k * (m1.theta.x - m1.q.x);
+        let tau = spring - kth * es + b * ddthr + d * dthr; // Eq.(24)
+        assert!((o1.tau.x - tau).abs() < 1e-12, "{} vs {tau}", o1.tau.x);
+        // State updates over dt (forward Euler), Eqs.(10), (20), (21), (25).
+        let st = *c.state();
+        let y = crate::model::gravity_regressor(&m1.q);
+        let pq1 = 13.734 - dt * gq * (y[(0, 0)] * m1.dq.x + y[(1, 0)] * m1.dq.y);
+        assert!((st.p_q.x - pq1).abs() < 1e-15);
+        assert!((st.p_theta[0] - (b - dt * gth_b * ddthr * es)).abs() < 1e-15);
+        assert!((st.p_theta[2] - (d - dt * gth_d * dthr * es)).abs() < 1e-15);
+        let dphi = (tau - spring - 0.0 + ko * 0.0) / bo; // Eq.(20), φ = 0, e_o = 0
+        assert!((st.phi.x - dt * dphi).abs() < 1e-15);
+        assert_eq!(st.theta_hat_d.x, td); // θ̂̇_d = 0 in the first period
+        let z = m1.dtheta.x - 0.0;
+        // Eq.(21) and the projection B̂_o ≥ max(B̂, floor).
+        let bo_new = (bo - dt * gbo * dphi * z).max(st.p_theta[0]).max(0.1);
+        assert!(
+            (st.p_theta_o[0] - bo_new).abs() < 1e-15,
+            "{} vs {bo_new}",
+            st.p_theta_o[0]
+        );
+
+        // Second update: e_o ≠ 0, θ̂̇_d = φ + λ_o e_o, filtered difference for θ̂̈_d.
+        let m2 = Measurement {
+            q: Vector2::new(0.1003, 0.1999),
+            dq: Vector2::new(0.31, -0.1),
+            theta: Vector2::new(0.3505, 0.2501),
+            dtheta: Vector2::new(0.52, 0.1),
+            f_e: Vector2::zeros(),
+        };
+        let o2 = c.update(&m2);
+        let eo = o2.terms.theta_d.x - st.theta_hat_d.x;
+        assert!((o2.terms.e_o.x - eo).abs() < 1e-15);
+        let dthd = st.phi.x + lo * eo;
+        let ddthd = (tc * 0.0 + (dthd - 0.0)) / (tc + dt);
+        let e_th = m2.theta.x - st.theta_hat_d.x;
+        let dthr = dthd - lt * e_th;
+        let ddthr = ddthd - lt * (m2.dtheta.x - dthd);
+        let es = m2.dtheta.x - dthr;
+        let tau2 =
+            k * (m2.theta.x - m2.q.x) - kth * es + st.p_theta[0] * ddthr + st.p_theta[2] * dthr;
+        assert!((o2.tau.x - tau2).abs() < 1e-9, "{} vs {tau2}", o2.tau.x);
+        assert!((o2.terms.e_s.x - es).abs() < 1e-12);
+    }
+
     #[test]
     fn signum_is_zero_at_zero() {
         assert_eq!(signum(0.0), 0.0);
