@@ -2,3 +2,4 @@
 //! and the integration tests). The offline simulator and the math live in `fjr_core`.
 
 pub mod launch;
+pub mod record;

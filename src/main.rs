@@ -77,6 +77,21 @@ enum Cmd {
     },
     /// Print the parameter reference of both nodes as Markdown.
     Params,
+    /// Record every fjr topic into a rosbag2 MCAP bag (Jazzy format), natively (no Python).
+    Record {
+        /// Bag folder to create (must not exist or be empty): DIR/DIR_0.mcap + DIR/metadata.yaml.
+        #[arg(short = 'o', long)]
+        output: PathBuf,
+        /// Stop after this much wall time [s] (default: on Ctrl-C / SIGTERM only).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Namespace of the fjr nodes (relative topic names resolve in it).
+        #[arg(long, default_value = "/")]
+        namespace: String,
+        /// Topics to record (default: all fjr topics).
+        #[arg(long, num_args = 1.., value_name = "TOPIC")]
+        topics: Vec<String>,
+    },
 }
 
 /// Exit codes: 0 success, 2 bad arguments or parameters, 3 the run diverged, 1 anything else.
@@ -242,7 +257,78 @@ fn run(cli: Cli) -> Result<ExitCode> {
             print!("{}", param_reference());
             Ok(ExitCode::SUCCESS)
         }
+        Cmd::Record {
+            output,
+            duration,
+            namespace,
+            topics,
+        } => record(fjr::record::RecordOptions {
+            output,
+            duration,
+            namespace,
+            topics,
+            domain: None,
+        }),
     }
+}
+
+fn record(opts: fjr::record::RecordOptions) -> Result<ExitCode> {
+    if let Err(e) = fjr::record::validate(&opts) {
+        return bad_config(e);
+    }
+    if let Err(e) = fjr_ros::context::domain_id_from_env() {
+        return bad_config(e);
+    }
+    fjr_ros::logging::init(&["warn".to_string()]);
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    let summary = rt.block_on(async {
+        let (tx, rx) = tokio::sync::watch::channel(false);
+        tokio::spawn(async move {
+            fjr_ros::cli::wait_for_shutdown_signal().await;
+            let _ = tx.send(true);
+        });
+        fjr::record::record(&opts, rx, |s| {
+            println!(
+                "fjr record: recording {} topics into {} ({}; Ctrl-C stops)",
+                s.topics.len(),
+                s.mcap.display(),
+                opts.duration
+                    .map_or("no time limit".to_string(), |d| format!("{d} s"))
+            );
+            let _ = std::io::stdout().flush();
+        })
+        .await
+    })?;
+    let width = summary
+        .topics
+        .iter()
+        .map(|t| t.topic.len())
+        .max()
+        .unwrap_or(0);
+    println!(
+        "fjr record: {} messages in {:.3} s -> {}",
+        summary.message_count(),
+        summary.duration_ns() as f64 * 1e-9,
+        summary.bag.display()
+    );
+    for t in &summary.topics {
+        println!(
+            "  {:<width$}  {:>8}  {}",
+            t.topic,
+            t.count,
+            t.spec.kind.type_name()
+        );
+    }
+    if summary.dropped > 0 {
+        println!(
+            "  ({} messages could not be read and are not in the bag)",
+            summary.dropped
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn launch(params: ParamArgs, lockstep: bool, duration: f64, namespace: String) -> Result<ExitCode> {
