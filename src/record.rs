@@ -20,8 +20,8 @@
 //! and `topic_type_hash` (REP-2011 `RIHS01_…`); and a `rosbag2` metadata record holding the same
 //! `serialized_metadata` as `metadata.yaml`.
 //!
-//! Subscriptions: reliable, volatile, keep-last 10 for the streams (fjr publishes them reliable, see
-//! [`state_qos`]); reliable, transient-local, keep-last 1 for `fjr/controller/mode`, so its latched
+//! Subscriptions: reliable, volatile, keep-last [`READER_DEPTH`] for the streams (fjr publishes them
+//! reliable, see [`state_qos`]); reliable, transient-local, keep-last 1 for `fjr/controller/mode`, so its latched
 //! value is recorded even when it was published before the recorder started. The QoS written as
 //! `offered_qos_profiles` is the profile the fjr nodes publish each topic with, which is what
 //! `ros2 bag play` re-offers (so the mode topic is replayed latched).
@@ -52,6 +52,11 @@ pub const NODE_NAME: &str = "fjr_recorder";
 /// The CDR encapsulation header for little-endian plain CDR (`CDR_LE`, representation id 0x0001,
 /// options 0), as in every serialized ROS 2 message.
 pub const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
+
+/// Reader-side history depth of the stream subscriptions. A lockstep run publishes several
+/// thousand samples per second per topic; with rosbag2's depth 10, a moment in which the recorder
+/// is not scheduled (2 cores, three busy processes) overwrote unread samples.
+pub const READER_DEPTH: usize = 1000;
 
 /// A line of 80 `=`, the separator rosbag2 puts between a type and each of its dependencies.
 const SEP: &str =
@@ -210,12 +215,15 @@ impl TopicSpec {
         self.name == "fjr/controller/mode"
     }
 
-    /// The QoS the recorder subscribes with.
+    /// The QoS the recorder subscribes with: the publishers' reliability and durability, with a
+    /// deep reader queue ([`READER_DEPTH`]) on the streams.
     pub fn subscription_qos(&self) -> QosProfile {
         if self.latched() {
             latched_qos()
         } else {
-            state_qos()
+            state_qos().history(History::KeepLast {
+                depth: READER_DEPTH,
+            })
         }
     }
 
