@@ -170,9 +170,16 @@ def test_fjr_record_compliance_scenario_lockstep(launch, ros, ros_env, tmp_path)
     # rclpy's own view of the same messages, as serialized bytes off the wire (raw=True).
     wire = {"/joint_states": [], "/fjr/controller/mode": [], "/diagnostics": [], "/clock": []}
     sim = {"t": 0.0}
+    collecting = {"on": True}
+
+    def keep(topic):
+        def cb(data):
+            if collecting["on"]:
+                wire[topic].append(bytes(data))
+        return cb
 
     def on_clock(data):
-        wire["/clock"].append(bytes(data))
+        keep("/clock")(data)
         c = deserialize_message(bytes(data), Clock).clock
         sim["t"] = c.sec + c.nanosec * 1e-9
 
@@ -180,11 +187,9 @@ def test_fjr_record_compliance_scenario_lockstep(launch, ros, ros_env, tmp_path)
     n = ros.node
     n.create_subscription(Clock, "/clock", on_clock, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
                           raw=True)
-    n.create_subscription(JointState, "/joint_states", lambda d: wire["/joint_states"].append(bytes(d)), best_effort,
-                          raw=True)
-    n.create_subscription(DiagnosticArray, "/diagnostics", lambda d: wire["/diagnostics"].append(bytes(d)),
-                          QoSProfile(depth=10), raw=True)
-    n.create_subscription(String, "/fjr/controller/mode", lambda d: wire["/fjr/controller/mode"].append(bytes(d)),
+    n.create_subscription(JointState, "/joint_states", keep("/joint_states"), best_effort, raw=True)
+    n.create_subscription(DiagnosticArray, "/diagnostics", keep("/diagnostics"), QoSProfile(depth=10), raw=True)
+    n.create_subscription(String, "/fjr/controller/mode", keep("/fjr/controller/mode"),
                           QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL), raw=True)
 
     lock = {"clock_mode": "lockstep"}
@@ -195,7 +200,12 @@ def test_fjr_record_compliance_scenario_lockstep(launch, ros, ros_env, tmp_path)
     ros.spin_for(1.0)
     ctrl = launch("controller", params=lock)
     ros.wait_for(lambda: sim["t"] >= STOP_AT, 120, f"{STOP_AT} s of sim time", procs=[rec, plant, ctrl])
+    # Freeze sim time (a lockstep plant waits for its controller), stop collecting on the rclpy side,
+    # and give the recorder time to write everything rclpy saw before it is stopped.
+    assert ctrl.stop() == 0
     ros.spin_for(0.3)
+    collecting["on"] = False
+    ros.spin_for(1.0)
     rec.popen.send_signal(signal.SIGINT)  # Ctrl-C: the recorder closes the bag and exits 0
     assert rec.wait(30) == 0, rec.stderr()
     print(rec.stdout())
@@ -205,6 +215,7 @@ def test_fjr_record_compliance_scenario_lockstep(launch, ros, ros_env, tmp_path)
     counts = {t: len(v) for t, v in raws.items()}
     assert set(counts) == set(TYPES)
     assert printed_counts(rec.stdout()) == counts
+    assert "could not be read" not in rec.stdout()
     assert all(counts[t] > 0 for t in TYPES if t not in SILENT), counts
     assert all(counts[t] == 0 for t in SILENT), counts
 
@@ -228,7 +239,8 @@ def test_fjr_record_compliance_scenario_lockstep(launch, ros, ros_env, tmp_path)
         in_bag = {raw for _, raw in raws[topic]}
         assert got, topic
         missing = [g for g in got if g not in in_bag]
-        assert not missing, f"{topic}: {len(missing)} of {len(got)} wire messages not byte-identical in the bag"
+        assert not missing, (f"{topic}: {len(missing)} of {len(got)} wire messages not byte-identical in the bag: "
+                             f"{[deserialize_message(m, CLASSES[TYPES[topic]]) for m in missing[:3]]}")
     # (3) rclpy decodes every message; its serializer gives the same bytes up to padding.
     identical = {}
     for topic, items in raws.items():
