@@ -386,7 +386,10 @@ impl PlantNode {
         let mut next_diag = 0.0;
         let mut last_phase = self.logic.phase();
         let mut tau = Vector2::zeros();
-        let mut stepped_to: Option<f64> = None;
+        // Clock arithmetic in integer nanoseconds: accumulating f64 seconds near t = 100 s drifts by
+        // more than any epsilon after a few hundred periods and would drop a step.
+        let dt_ns = (dt * 1e9).round() as i64;
+        let mut stepped_to: Option<i64> = None;
         log::info!(
             "{}: use_sim_time: following /clock",
             self.id.fully_qualified_name()
@@ -396,32 +399,35 @@ impl PlantNode {
                 break;
             };
             let t = tokio::select! {
-                r = follower.next() => match r { Ok(t) => t.as_secs_f64(), Err(_) => continue },
+                r = follower.next() => match r { Ok(t) => t.as_nanos(), Err(_) => continue },
                 _ = tokio::time::sleep(Duration::from_millis(100)) => { self.maybe_diagnostics(&wall, &mut next_diag); continue }
                 _ = stop.changed() => continue,
             };
             let from = *stepped_to.get_or_insert(t);
             if t < from {
                 log::warn!(
-                    "{}: /clock jumped back from {from:.3} s to {t:.3} s; following it",
-                    self.id.fully_qualified_name()
+                    "{}: /clock jumped back from {:.3} s to {:.3} s; following it",
+                    self.id.fully_qualified_name(),
+                    from as f64 * 1e-9,
+                    t as f64 * 1e-9
                 );
                 stepped_to = Some(t);
                 continue;
             }
-            let mut periods = ((t - from) / dt + 1e-9).floor() as u64;
+            let mut periods = ((t - from) / dt_ns) as u64;
+            let now = t as f64 * 1e-9;
             if let Some(m) = max_time {
                 let left = ((m - self.logic.t()) / dt - 1e-9).ceil().max(0.0) as u64;
                 periods = periods.min(left);
             }
             for _ in 0..periods {
-                self.drain_inputs(t);
-                tau = self.logic.step(t).tau;
+                self.drain_inputs(now);
+                tau = self.logic.step(now).tau;
                 self.report_phase(&mut last_phase);
             }
-            stepped_to = Some(from + periods as f64 * dt);
+            stepped_to = Some(from + periods as i64 * dt_ns);
             if periods > 0 {
-                self.publish_state(self.stamp(Time::ZERO), t, &tau);
+                self.publish_state(self.stamp(Time::ZERO), now, &tau);
             }
             self.maybe_diagnostics(&wall, &mut next_diag);
         }
