@@ -4,7 +4,9 @@ use crate::logic::{Answer, ControllerLogic, Part, Stamp};
 use anyhow::{Context as _, Result};
 use fjr_core::config::{controller_config, CONTROLLER_NODE, CONTROLLER_PARAMS, PLANT_PARAMS};
 use fjr_core::params::{ParamError, ParamSet};
-use fjr_msgs::convert::{controller_state, joint_state_pv, torque_command, wrench_force};
+use fjr_msgs::convert::{
+    controller_state, joint_state_pv, torque_command, wrench_force, BASE_FRAME,
+};
 use fjr_msgs::{
     DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, JointState, KeyValue, StringMsg,
     Time, WrenchStamped,
@@ -18,9 +20,6 @@ use ros2_client::{Context, Node, Publisher, Subscription};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
-
-/// The base frame the plant reports wrenches in.
-pub const BASE_FRAME: &str = "base_link";
 
 /// A received message turned into one part of a measurement, or why it was refused.
 fn read<M>(

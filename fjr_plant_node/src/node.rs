@@ -5,7 +5,9 @@ use anyhow::{Context as _, Result};
 use fjr_core::config::{plant_config, CONTROLLER_PARAMS, PLANT_NODE, PLANT_PARAMS};
 use fjr_core::nalgebra::Vector2;
 use fjr_core::params::{ParamError, ParamSet};
-use fjr_msgs::convert::{joint_state, joint_state_effort, wrench_force, wrench_stamped};
+use fjr_msgs::convert::{
+    joint_state, joint_state_effort, wrench_force, wrench_stamped, BASE_FRAME,
+};
 use fjr_msgs::{
     DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, Time, WrenchStamped,
 };
@@ -19,9 +21,6 @@ use ros2_client::{Context, Node, Publisher, Subscription};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
-
-/// The base frame of positions and wrenches (REP-103).
-pub const BASE_FRAME: &str = "base_link";
 
 /// How often, in lockstep, an unanswered state is published again (discovery, lost samples).
 const LOCKSTEP_RESEND: Duration = Duration::from_millis(20);

@@ -7,6 +7,9 @@ use crate::{Float64MultiArray, Header, JointState, Time, Vector3, Wrench, Wrench
 use fjr_core::controller::{Measurement, Mode, Output};
 use fjr_core::nalgebra::Vector2;
 
+/// The frame of positions and wrenches (REP-103 base frame); an empty frame_id is taken to mean it.
+pub const BASE_FRAME: &str = "base_link";
+
 /// The joint names fjr publishes and expects, in order.
 pub const JOINT_NAMES: [&str; 2] = ["joint1", "joint2"];
 
