@@ -401,13 +401,39 @@ pub struct ControllerState {
 pub struct Controller {
     cfg: ControllerConfig,
     st: ControllerState,
+    fixed: Baseline,
+}
+
+/// What the baseline laws derive from the configuration alone, computed when it is set rather than
+/// on every update.
+#[derive(Debug, Clone, Copy)]
+struct Baseline {
+    /// ĝ(q_d) from the initial estimates.
+    g_hat: Vector2<f64>,
+    /// The motor position that holds it, θ_ref = q_d + K⁻¹ĝ(q_d).
+    theta_ref: Vector2<f64>,
+    /// RRC gains for B̂ = p̂_θ(0).
+    rrc: RrcGains,
+}
+
+impl Baseline {
+    fn of(c: &ControllerConfig) -> Self {
+        let g_hat = gravity_regressor(&c.q_d) * c.p_q0;
+        let b = Vector2::new(c.p_theta0[0], c.p_theta0[1]);
+        Self {
+            g_hat,
+            theta_ref: c.q_d + g_hat.component_div(&c.stiffness),
+            rrc: RrcGains::design(&c.rrc, &b, &c.stiffness),
+        }
+    }
 }
 
 impl Controller {
     /// A controller at its initial estimates; the observer starts at the first update.
     pub fn new(cfg: ControllerConfig) -> Self {
         let st = Self::initial_state(&cfg);
-        Self { cfg, st }
+        let fixed = Baseline::of(&cfg);
+        Self { cfg, st, fixed }
     }
 
     fn initial_state(cfg: &ControllerConfig) -> ControllerState {
@@ -443,6 +469,7 @@ impl Controller {
 
     /// Replaces the configuration (runtime retuning) keeping estimates, observer and filters.
     pub fn reconfigure(&mut self, cfg: ControllerConfig) {
+        self.fixed = Baseline::of(&cfg);
         self.cfg = cfg;
     }
 
@@ -603,17 +630,12 @@ impl Controller {
     fn update_motor_pd(&mut self, m: &Measurement) -> Output {
         let w = self.weight(&m.f_e);
         let (kp, kd) = self.cfg.motor_pd;
-        let (g_hat, theta_ref) = self.gravity_hold();
+        let Baseline {
+            g_hat, theta_ref, ..
+        } = self.fixed;
         let tau_unsat =
             kp.component_mul(&(theta_ref - m.theta)) - kd.component_mul(&m.dtheta) + g_hat;
         self.baseline_output(m, w, theta_ref, tau_unsat)
-    }
-
-    /// ĝ(q_d) from the initial estimates, and the motor position that holds it, θ_ref = q_d + K⁻¹ĝ(q_d).
-    fn gravity_hold(&self) -> (Vector2<f64>, Vector2<f64>) {
-        let c = &self.cfg;
-        let g_hat = gravity_regressor(&c.q_d) * c.p_q0;
-        (g_hat, c.q_d + g_hat.component_div(&c.stiffness))
     }
 
     /// Resonance ratio control, see [`RrcGains`]:
@@ -621,9 +643,11 @@ impl Controller {
     fn update_rrc(&mut self, m: &Measurement) -> Output {
         let w = self.weight(&m.f_e);
         let c = &self.cfg;
-        let b = Vector2::new(c.p_theta0[0], c.p_theta0[1]);
-        let g = RrcGains::design(&c.rrc, &b, &c.stiffness);
-        let (g_hat, theta_ref) = self.gravity_hold();
+        let Baseline {
+            g_hat,
+            theta_ref,
+            rrc: g,
+        } = self.fixed;
         let tau_s = c.stiffness.component_mul(&(m.theta - m.q));
         let u = g.k_p.component_mul(&(theta_ref - m.theta)) - g.k_d.component_mul(&m.dtheta);
         let one_minus_kr = Vector2::new(1.0, 1.0) - g.k_r;
