@@ -11,9 +11,12 @@ fn main() -> ExitCode {
             let node = ControllerNode::new(&ctx, id, params)?;
             let s = node.run(stop).await?;
             log::info!(
-                "stopped after answering {} states ({} rejected messages)",
+                "stopped after answering {} states ({} rejected messages; \
+                 {} samples refused by DDS, {} writers replaced)",
                 s.counters.answered,
-                s.counters.rejected
+                s.counters.rejected,
+                s.failed_publishes,
+                s.writer_rebuilds
             );
             Ok(())
         },

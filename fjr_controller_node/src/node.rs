@@ -15,8 +15,9 @@ use fjr_ros::context::{latched_qos, state_qos};
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::node_params::{self, LiveParams};
+use fjr_ros::resilient::ResilientPublisher;
 use fjr_ros::topics;
-use ros2_client::{Context, Node, Publisher, Subscription};
+use ros2_client::{Context, Node, Subscription};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
@@ -47,15 +48,19 @@ pub fn resolve_params(
 pub struct ControllerSummary {
     /// Counters.
     pub counters: crate::logic::Counters,
+    /// Samples the DDS writers refused (a full reliable window).
+    pub failed_publishes: u64,
+    /// Writers replaced after a stall (see [`ResilientPublisher`]).
+    pub writer_rebuilds: u64,
 }
 
 /// The controller node (endpoints declared before the node: they must be dropped first).
 pub struct ControllerNode {
-    cmd_pub: Publisher<JointState>,
-    mode_pub: Publisher<StringMsg>,
-    state_pub: Publisher<Float64MultiArray>,
-    diag_pub: Publisher<DiagnosticArray>,
-    ros2_control_pub: Option<Publisher<Float64MultiArray>>,
+    cmd_pub: ResilientPublisher<JointState>,
+    mode_pub: ResilientPublisher<StringMsg>,
+    state_pub: ResilientPublisher<Float64MultiArray>,
+    diag_pub: ResilientPublisher<DiagnosticArray>,
+    ros2_control_pub: Option<ResilientPublisher<Float64MultiArray>>,
     joint_sub: Subscription<JointState>,
     motor_sub: Subscription<JointState>,
     wrench_sub: Subscription<WrenchStamped>,
@@ -67,7 +72,6 @@ pub struct ControllerNode {
     diag_period: f64,
     sim_time: bool,
     last_stamp: Time,
-    failed_publishes: u64,
     latency_sum: f64,
     latency_max: f64,
     latency_n: u64,
@@ -87,12 +91,13 @@ impl ControllerNode {
             .new_node(id.node_name()?, opts.enable_rosout(true))
             .context("creating the controller node")?;
         let q = state_qos();
-        let cmd_pub = topics::publisher(&mut node, &id, "fjr/torque_cmd", &q)?;
-        let mode_pub = topics::publisher(&mut node, &id, "fjr/controller/mode", &latched_qos())?;
-        let state_pub = topics::publisher(&mut node, &id, "fjr/controller/state", &q)?;
-        let diag_pub = topics::publisher(&mut node, &id, "/diagnostics", &q)?;
+        let cmd_pub = ResilientPublisher::new(&mut node, &id, "fjr/torque_cmd", &q)?;
+        let mode_pub =
+            ResilientPublisher::new(&mut node, &id, "fjr/controller/mode", &latched_qos())?;
+        let state_pub = ResilientPublisher::new(&mut node, &id, "fjr/controller/state", &q)?;
+        let diag_pub = ResilientPublisher::new(&mut node, &id, "/diagnostics", &q)?;
         let ros2_control_pub = match ros2_control {
-            Some(t) => Some(topics::publisher(&mut node, &id, &t, &q)?),
+            Some(t) => Some(ResilientPublisher::new(&mut node, &id, &t, &q)?),
             None => None,
         };
         let joint_sub = topics::subscription(&mut node, &id, "joint_states", &q)?;
@@ -115,7 +120,6 @@ impl ControllerNode {
             diag_period,
             sim_time,
             last_stamp: Time::ZERO,
-            failed_publishes: 0,
             latency_sum: 0.0,
             latency_max: 0.0,
             latency_n: 0,
@@ -166,8 +170,11 @@ impl ControllerNode {
                 }
             }
         }
+        let (failed_publishes, writer_rebuilds) = self.publisher_health();
         let summary = ControllerSummary {
             counters: self.logic.counters(),
+            failed_publishes,
+            writer_rebuilds,
         };
         fjr_ros::shutdown_node(self, spin).await;
         Ok(summary)
@@ -224,28 +231,23 @@ impl ControllerNode {
     fn answer(&mut self, stamp: Time, a: &Answer) {
         let started = Instant::now();
         self.last_stamp = stamp;
-        let mut ok = self
-            .cmd_pub
-            .publish(torque_command(stamp, &a.output.tau))
-            .is_ok();
+        let node = &mut self.node;
+        self.cmd_pub
+            .publish(node, torque_command(stamp, &a.output.tau));
         if !a.repeated {
-            if let Some(p) = &self.ros2_control_pub {
-                ok &= p
-                    .publish(Float64MultiArray {
+            if let Some(p) = &mut self.ros2_control_pub {
+                p.publish(
+                    node,
+                    Float64MultiArray {
                         data: a.output.tau.as_slice().to_vec(),
                         ..Default::default()
-                    })
-                    .is_ok();
+                    },
+                );
             }
-            ok &= self
-                .state_pub
-                .publish(controller_state(stamp, &a.measurement, &a.output))
-                .is_ok();
+            self.state_pub
+                .publish(node, controller_state(stamp, &a.measurement, &a.output));
             if let Some(mode) = a.mode_changed {
-                ok &= self
-                    .mode_pub
-                    .publish(StringMsg::from(mode.as_str()))
-                    .is_ok();
+                self.mode_pub.publish(node, StringMsg::from(mode.as_str()));
                 log::info!(
                     "{}: mode -> {} (ω = {:.3}, t = {:.3} s)",
                     self.id.fully_qualified_name(),
@@ -255,9 +257,6 @@ impl ControllerNode {
                 );
             }
         }
-        if !ok {
-            self.failed_publishes += 1;
-        }
         let l = started.elapsed().as_secs_f64();
         self.latency_sum += l;
         self.latency_max = self.latency_max.max(l);
@@ -265,6 +264,7 @@ impl ControllerNode {
     }
 
     fn publish_diagnostics(&mut self) {
+        let (failed, rebuilds) = self.publisher_health();
         let c = self.logic.counters();
         let stale = self.logic.is_stale();
         let level = if stale {
@@ -305,7 +305,8 @@ impl ControllerNode {
                 KeyValue::new("out_of_order_states", c.out_of_order),
                 KeyValue::new("saturated_periods", c.saturated),
                 KeyValue::new("stale_events", c.stale_events),
-                KeyValue::new("failed_publishes", self.failed_publishes),
+                KeyValue::new("failed_publishes", failed),
+                KeyValue::new("writer_rebuilds", rebuilds),
                 KeyValue::new("mean_publish_time_us", format!("{:.1}", mean * 1e6)),
                 KeyValue::new(
                     "max_publish_time_us",
@@ -327,8 +328,20 @@ impl ControllerNode {
             },
             status: vec![status],
         };
-        if self.diag_pub.publish(msg).is_err() {
-            self.failed_publishes += 1;
+        self.diag_pub.publish(&mut self.node, msg);
+    }
+
+    /// Samples refused and writers replaced, over every publisher (see [`ResilientPublisher`]).
+    fn publisher_health(&self) -> (u64, u64) {
+        let mut all = vec![
+            (self.cmd_pub.failed(), self.cmd_pub.rebuilds()),
+            (self.mode_pub.failed(), self.mode_pub.rebuilds()),
+            (self.state_pub.failed(), self.state_pub.rebuilds()),
+            (self.diag_pub.failed(), self.diag_pub.rebuilds()),
+        ];
+        if let Some(p) = &self.ros2_control_pub {
+            all.push((p.failed(), p.rebuilds()));
         }
+        all.iter().fold((0, 0), |(f, r), (a, b)| (f + a, r + b))
     }
 }

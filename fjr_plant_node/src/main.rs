@@ -11,11 +11,14 @@ fn main() -> ExitCode {
             let node = PlantNode::new(&ctx, id, params)?;
             let s = node.run(stop, None).await?;
             log::info!(
-                "stopped at t = {:.3} s after {} steps ({} commands, {} rejected)",
+                "stopped at t = {:.3} s after {} steps ({} commands, {} rejected; \
+                 {} samples refused by DDS, {} writers replaced)",
                 s.t,
                 s.counters.steps,
                 s.counters.commands,
-                s.counters.rejected_commands
+                s.counters.rejected_commands,
+                s.failed_publishes,
+                s.writer_rebuilds
             );
             Ok(())
         },

@@ -9,15 +9,16 @@ use fjr_msgs::convert::{
     joint_state, joint_state_effort, wrench_force, wrench_stamped, BASE_FRAME,
 };
 use fjr_msgs::{
-    DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, Time, WrenchStamped,
+    Clock, DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, Time, WrenchStamped,
 };
-use fjr_ros::context::state_qos;
+use fjr_ros::context::{clock_publisher_qos, state_qos};
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::node_params::{self, LiveParams};
-use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
+use fjr_ros::resilient::ResilientPublisher;
+use fjr_ros::sim_clock::{ClockFollower, CLOCK_TOPIC};
 use fjr_ros::topics::{self, take_all};
-use ros2_client::{Context, Node, Publisher, Subscription};
+use ros2_client::{Context, Node, Subscription};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
@@ -46,16 +47,20 @@ pub struct PlantSummary {
     pub counters: crate::logic::Counters,
     /// Phase at the end.
     pub phase: Phase,
+    /// Samples the DDS writers refused (a full reliable window).
+    pub failed_publishes: u64,
+    /// Writers replaced after a stall (see [`ResilientPublisher`]).
+    pub writer_rebuilds: u64,
 }
 
 /// The plant node. Fields are dropped in order: endpoints before the node (ros2-client logs errors
 /// when a node goes before its endpoints).
 pub struct PlantNode {
-    joint_pub: Publisher<JointState>,
-    motor_pub: Publisher<JointState>,
-    wrench_pub: Publisher<WrenchStamped>,
-    diag_pub: Publisher<DiagnosticArray>,
-    clock: Option<ClockPublisher>,
+    joint_pub: ResilientPublisher<JointState>,
+    motor_pub: ResilientPublisher<JointState>,
+    wrench_pub: ResilientPublisher<WrenchStamped>,
+    diag_pub: ResilientPublisher<DiagnosticArray>,
+    clock: Option<ResilientPublisher<Clock>>,
     clock_follower: Option<ClockFollower>,
     torque_sub: Subscription<JointState>,
     wrench_sub: Subscription<WrenchStamped>,
@@ -77,7 +82,6 @@ struct Stats {
     max_lateness: f64,
     sum_lateness: f64,
     late_commands: u64,
-    failed_publishes: u64,
     rtt_sum: f64,
     rtt_n: u64,
     waiting_since: Option<f64>,
@@ -98,12 +102,17 @@ impl PlantNode {
             .new_node(id.node_name()?, opts.enable_rosout(true))
             .context("creating the plant node")?;
         let q = state_qos();
-        let joint_pub = topics::publisher(&mut node, &id, "joint_states", &q)?;
-        let motor_pub = topics::publisher(&mut node, &id, "motor_states", &q)?;
-        let wrench_pub = topics::publisher(&mut node, &id, "fjr/wrench", &q)?;
-        let diag_pub = topics::publisher(&mut node, &id, "/diagnostics", &q)?;
+        let joint_pub = ResilientPublisher::new(&mut node, &id, "joint_states", &q)?;
+        let motor_pub = ResilientPublisher::new(&mut node, &id, "motor_states", &q)?;
+        let wrench_pub = ResilientPublisher::new(&mut node, &id, "fjr/wrench", &q)?;
+        let diag_pub = ResilientPublisher::new(&mut node, &id, "/diagnostics", &q)?;
         let clock = if lockstep {
-            Some(ClockPublisher::new(&mut node, &id)?)
+            Some(ResilientPublisher::new(
+                &mut node,
+                &id,
+                CLOCK_TOPIC,
+                &clock_publisher_qos(),
+            )?)
         } else {
             None
         };
@@ -190,21 +199,16 @@ impl PlantNode {
         let x = *self.logic.plant().state();
         let spring = self.logic.plant().spring_torque();
         let f = self.logic.measured_force(now);
-        let ok = [
-            self.joint_pub
-                .publish(joint_state(stamp, &x.q, &x.dq, &spring))
-                .is_ok(),
-            self.motor_pub
-                .publish(joint_state(stamp, &x.theta, &x.dtheta, tau))
-                .is_ok(),
-            self.wrench_pub
-                .publish(wrench_stamped(stamp, BASE_FRAME, &f))
-                .is_ok(),
-            self.clock
-                .as_ref()
-                .map_or(true, |c| c.publish(stamp).is_ok()),
-        ];
-        self.stats.failed_publishes += ok.iter().filter(|o| !**o).count() as u64;
+        let node = &mut self.node;
+        self.joint_pub
+            .publish(node, joint_state(stamp, &x.q, &x.dq, &spring));
+        self.motor_pub
+            .publish(node, joint_state(stamp, &x.theta, &x.dtheta, tau));
+        self.wrench_pub
+            .publish(node, wrench_stamped(stamp, BASE_FRAME, &f));
+        if let Some(c) = self.clock.as_mut() {
+            c.publish(node, Clock { clock: stamp });
+        }
     }
 
     /// Takes every pending input; returns the stamp of the newest accepted command.
@@ -458,14 +462,33 @@ impl PlantNode {
     }
 
     fn summary(&self) -> PlantSummary {
+        let (failed_publishes, writer_rebuilds) = self.publisher_health();
         PlantSummary {
             t: self.logic.t(),
             counters: self.logic.counters(),
             phase: self.logic.phase(),
+            failed_publishes,
+            writer_rebuilds,
         }
     }
 
+    /// Samples refused and writers replaced, over every publisher (see [`ResilientPublisher`]).
+    fn publisher_health(&self) -> (u64, u64) {
+        let [a, b, c, d] = [
+            (self.joint_pub.failed(), self.joint_pub.rebuilds()),
+            (self.motor_pub.failed(), self.motor_pub.rebuilds()),
+            (self.wrench_pub.failed(), self.wrench_pub.rebuilds()),
+            (self.diag_pub.failed(), self.diag_pub.rebuilds()),
+        ];
+        let e = self
+            .clock
+            .as_ref()
+            .map_or((0, 0), |p| (p.failed(), p.rebuilds()));
+        (a.0 + b.0 + c.0 + d.0 + e.0, a.1 + b.1 + c.1 + d.1 + e.1)
+    }
+
     fn publish_diagnostics(&mut self, now: f64) {
+        let (failed, rebuilds) = self.publisher_health();
         let c = self.logic.counters();
         let stamp = self.stamp(Time::now());
         let s = &mut self.stats;
@@ -501,7 +524,8 @@ impl PlantNode {
             KeyValue::new("injected_wrenches", c.wrenches),
             KeyValue::new("rejected_wrenches", c.rejected_wrenches),
             KeyValue::new("watchdog_trips", c.watchdog_trips),
-            KeyValue::new("failed_publishes", s.failed_publishes),
+            KeyValue::new("failed_publishes", failed),
+            KeyValue::new("writer_rebuilds", rebuilds),
         ];
         if self.lockstep {
             let rtt = if s.rtt_n > 0 {
@@ -539,12 +563,9 @@ impl PlantNode {
             },
             status: vec![status],
         };
-        if self.diag_pub.publish(msg).is_err() {
-            s.failed_publishes += 1;
-        }
+        self.diag_pub.publish(&mut self.node, msg);
         *s = Stats {
             window_start: now,
-            failed_publishes: s.failed_publishes,
             late_commands: s.late_commands,
             rtt_sum: s.rtt_sum,
             rtt_n: s.rtt_n,

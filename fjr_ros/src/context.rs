@@ -89,7 +89,10 @@ pub fn create_context_in_domain(domain_id: u16) -> Result<Context, ContextError>
 /// `WhenFull::Fail` (RustDDS `max_blocking_time = 0`): when the reliable send window is full
 /// because a reader is slow, `publish` returns `WriteError::WouldBlock` at once instead of
 /// waiting up to 100 ms (the crate's default), so a 1 kHz loop never stalls; the caller counts
-/// or logs the dropped sample. Keep-last history means the newest data always wins.
+/// or logs the dropped sample. Unlike Fast DDS, RustDDS keeps every unacknowledged sample despite
+/// keep-last and refuses new ones once 8192 are outstanding, so one reader that stops
+/// acknowledging stalls the topic for all; publish high-rate topics through
+/// [`crate::resilient::ResilientPublisher`], which replaces a stalled writer.
 pub fn state_qos() -> QosProfile {
     QosProfile::publisher_default()
         .reliability_reliable(WhenFull::Fail)

@@ -8,6 +8,7 @@
 //! | [`topics`] | typed publishers/subscriptions from a ROS name and a [`fjr_msgs::RosMessage`] |
 //! | [`sim_clock`] | `/clock` as `rosgraph_msgs/Clock` (ros2-client's sim time uses the wrong type) |
 //! | [`params_bridge`] | core `ParamValue` ↔ ros2-client `ParameterValue`, declaration/validation glue |
+//! | [`resilient`] | publishers that replace their writer when a stuck reader stalls it (RustDDS) |
 //! | [`isolation`] | re-running DDS tests inside a loopback-only network namespace |
 //!
 //! A node's start-up, in order:
@@ -32,6 +33,7 @@ pub mod logging;
 pub mod names;
 pub mod node_params;
 pub mod params_bridge;
+pub mod resilient;
 pub mod ros_args;
 pub mod sim_clock;
 pub mod topics;

@@ -1,24 +1,16 @@
 //! Logging for fjr binaries: ROS-style lines on stderr, with the DDS stack's per-datagram noise
 //! filtered out (RustDDS warns on every UDP datagram over 1500 bytes and on every refused write).
 
-/// Default filter: our crates at `info`, the DDS stack only at `error`. `RUST_LOG` overrides it;
-/// `--ros-args --log-level LEVEL` sets the level of our crates.
+/// Default filter: our crates at `info`, the DDS stack only at `error`.
+///
+/// The level of our crates comes from `--ros-args --log-level LEVEL`, else from a bare
+/// `RUST_LOG=LEVEL`; either way the DDS stack stays filtered (a bare level must not unleash
+/// RustDDS's per-datagram and per-discovery-event lines). A `RUST_LOG` with module directives
+/// (`RUST_LOG=rustdds=info`, `RUST_LOG=debug,rustdds=debug`) is used as given.
 pub fn init(ros_log_levels: &[String]) {
-    let level = ros_log_levels
-        .iter()
-        .rev()
-        .find_map(|l| {
-            let l = l.rsplit(":=").next().unwrap_or(l).to_ascii_lowercase();
-            ["trace", "debug", "info", "warn", "error"]
-                .contains(&l.as_str())
-                .then_some(l)
-        })
-        .unwrap_or_else(|| "info".into());
-    // discovery_db: the spinner's built-in /clock reader (builtin_interfaces/Time) clashes with the real
-    // rosgraph_msgs/Clock type on every discovery update; dds::pubsub: teardown-order noise at exit.
-    let default = format!("{level},rustdds=error,rustdds::discovery::discovery_db=off,rustdds::dds::pubsub=off,ros2_client=error,mio=error");
-    let env = env_logger::Env::default().default_filter_or(default);
-    let _ = env_logger::Builder::from_env(env)
+    let env_log = std::env::var("RUST_LOG").ok();
+    let _ = env_logger::Builder::new()
+        .parse_filters(&filter_spec(ros_log_levels, env_log.as_deref()))
         .format(|buf, record| {
             use std::io::Write;
             let now = std::time::SystemTime::now()
@@ -37,10 +29,71 @@ pub fn init(ros_log_levels: &[String]) {
         .try_init();
 }
 
+const LEVELS: [&str; 6] = ["trace", "debug", "info", "warn", "error", "off"];
+
+fn bare_level(s: &str) -> Option<String> {
+    let l = s.trim().to_ascii_lowercase();
+    LEVELS.contains(&l.as_str()).then_some(l)
+}
+
+/// The env_logger filter for the given `--log-level` arguments and `RUST_LOG` value.
+fn filter_spec(ros_log_levels: &[String], rust_log: Option<&str>) -> String {
+    let from_ros = ros_log_levels
+        .iter()
+        .rev()
+        .find_map(|l| bare_level(l.rsplit(":=").next().unwrap_or(l)));
+    let rust_log = rust_log.map(str::trim).filter(|s| !s.is_empty());
+    if let (None, Some(spec)) = (&from_ros, rust_log) {
+        if bare_level(spec).is_none() {
+            return spec.to_string();
+        }
+    }
+    let level = from_ros
+        .or_else(|| rust_log.and_then(bare_level))
+        .unwrap_or_else(|| "info".into());
+    // discovery_db: the spinner's built-in /clock reader (builtin_interfaces/Time) clashes with the real
+    // rosgraph_msgs/Clock type on every discovery update; dds::pubsub: teardown-order noise at exit.
+    format!(
+        "{level},rustdds=error,rustdds::discovery::discovery_db=off,rustdds::dds::pubsub=off,ros2_client=error,mio=error"
+    )
+}
+
 /// Logs a rejected message: the first ten, then every thousandth (a flood of bad messages must not
 /// flood the log; the diagnostics carry the exact count).
 pub fn log_rejected(what: &str, e: &dyn std::fmt::Display, count: u64) {
     if count <= 10 || count % 1000 == 0 {
         log::warn!("rejected {what} #{count}: {e}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::filter_spec;
+
+    #[test]
+    fn default_is_info_with_the_dds_stack_filtered() {
+        let f = filter_spec(&[], None);
+        assert!(f.starts_with("info,rustdds=error,"), "{f}");
+    }
+
+    #[test]
+    fn a_bare_rust_log_level_keeps_the_dds_filter() {
+        let f = filter_spec(&[], Some("INFO"));
+        assert!(f.starts_with("info,rustdds=error,"), "{f}");
+        let f = filter_spec(&[], Some("debug"));
+        assert!(f.starts_with("debug,rustdds=error,"), "{f}");
+    }
+
+    #[test]
+    fn module_directives_in_rust_log_are_used_as_given() {
+        assert_eq!(filter_spec(&[], Some("rustdds=info")), "rustdds=info");
+    }
+
+    #[test]
+    fn ros_log_level_wins_over_rust_log() {
+        let f = filter_spec(&["warn".into()], Some("rustdds=info"));
+        assert!(f.starts_with("warn,rustdds=error,"), "{f}");
+        let f = filter_spec(&["fjr_plant_node:=debug".into()], None);
+        assert!(f.starts_with("debug,"), "{f}");
     }
 }

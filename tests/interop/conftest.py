@@ -66,7 +66,6 @@ def domain_id():
 def ros_env(domain_id):
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
-    env.setdefault("RUST_LOG", "info")
     env["PYTHONUNBUFFERED"] = "1"
     return env
 
@@ -196,17 +195,21 @@ class Ros:
             self.executor.spin_once(timeout_sec=min(0.01, max(0.0, end - time.monotonic())))
 
     def wait_for(self, cond, timeout, what="condition", procs=()):
-        """Spins until cond() is true; fails with `what` after `timeout` s (or when a process died)."""
+        """Spins until cond() is true; fails with `what` after `timeout` s (or when a process died).
+
+        `what` may be a callable, evaluated at failure time, to say what had arrived by then."""
         end = time.monotonic() + timeout
         while True:
             if cond():
                 return
             for p in procs:
                 if not p.alive():
+                    what = what() if callable(what) else what
                     pytest.fail(f"{p.name} exited with {p.popen.returncode} while waiting for {what}:\n"
                                 + _filtered(p.stderr(), 3000), pytrace=False)
             if time.monotonic() > end:
-                pytest.fail(f"timed out after {timeout} s waiting for {what}", pytrace=False)
+                pytest.fail(f"timed out after {timeout} s waiting for {what() if callable(what) else what}",
+                            pytrace=False)
             self.executor.spin_once(timeout_sec=0.01)
 
     def spin_until_future(self, future, timeout, what="service call"):

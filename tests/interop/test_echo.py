@@ -41,7 +41,9 @@ def test_echo_all_topics_realtime(launch, ros):
     names_of = lambda arr: {s.name for a in arr for s in a.status}
     ros.wait_for(lambda: all(len(v) >= 50 for k, v in got.items() if k not in ("mode", "diagnostics"))
                  and got["mode"] and len(names_of(got["diagnostics"])) >= 2,
-                 20, "messages on every topic (incl. diagnostics from both nodes)", procs=[plant, ctrl])
+                 20, lambda: "messages on every topic (incl. diagnostics from both nodes); received "
+                 + ", ".join(f"{k}: {len(v)}" for k, v in got.items())
+                 + f"; diagnostics from {sorted(names_of(got['diagnostics']))}", procs=[plant, ctrl])
     for s in subs:
         n.destroy_subscription(s)
 
