@@ -398,6 +398,13 @@ fn launch(params: ParamArgs, lockstep: bool, duration: f64, namespace: String) -
         result.controller.counters.answered,
         result.controller.counters.rejected
     );
+    let refused = result.plant.failed_publishes + result.controller.failed_publishes;
+    let rebuilt = result.plant.writer_rebuilds + result.controller.writer_rebuilds;
+    if refused > 0 || rebuilt > 0 {
+        println!(
+            "  DDS: {refused} samples refused, {rebuilt} stalled writers replaced (a subscriber stopped acknowledging)"
+        );
+    }
     for (t, mode) in &result.transitions {
         println!("  t = {t:8.4} s  mode -> {}", mode.as_str());
     }
