@@ -19,7 +19,7 @@
 use std::time::Instant;
 
 use fjr_msgs::RosMessage;
-use ros2_client::{Node, Publisher, QosProfile};
+use ros2_client::{qos::Durability, Node, Publisher, QosProfile, WriteError};
 use serde::Serialize;
 
 use crate::{
@@ -92,6 +92,7 @@ pub struct ResilientPublisher<T: RosMessage + Serialize> {
     publisher: Publisher<T>,
     topic: String,
     qos: QosProfile,
+    latched: bool,
     detector: StallDetector,
     origin: Instant,
     failed: u64,
@@ -111,6 +112,7 @@ impl<T: RosMessage + Serialize> ResilientPublisher<T> {
             publisher: topics::publisher_abs(node, &abs, qos)?,
             topic: abs,
             qos: qos.clone(),
+            latched: qos.durability == Durability::TransientLocal,
             detector: StallDetector::new(StallPolicy::default()),
             origin: Instant::now(),
             failed: 0,
@@ -119,19 +121,34 @@ impl<T: RosMessage + Serialize> ResilientPublisher<T> {
     }
 
     /// Publishes `msg` without blocking; false when the sample was refused. Rebuilds the writer
-    /// when the refusals amount to a stall.
+    /// when the refusals amount to a stall. On a latched (transient-local) topic the refused
+    /// sample then goes into the new writer, so late joiners still get the last value.
     pub fn publish(&mut self, node: &mut Node, msg: T) -> bool {
-        let ok = self.publisher.publish(msg).is_ok();
-        if !ok {
-            self.failed += 1;
+        let now = self.origin.elapsed().as_secs_f64();
+        match self.publisher.publish(msg) {
+            Ok(()) => {
+                self.detector.record(true, now);
+                true
+            }
+            Err(WriteError::WouldBlock { data }) => {
+                self.failed += 1;
+                if self.detector.record(false, now) {
+                    self.rebuild(node);
+                    if self.latched {
+                        return self.publisher.publish(data).is_ok();
+                    }
+                }
+                false
+            }
+            Err(e) => {
+                // not back-pressure (serialisation, a dead DDS thread): rebuilding would not help
+                self.failed += 1;
+                if self.failed <= 10 || self.failed % 1000 == 0 {
+                    log::error!("{}: publish failed (#{}): {e}", self.topic, self.failed);
+                }
+                false
+            }
         }
-        if self
-            .detector
-            .record(ok, self.origin.elapsed().as_secs_f64())
-        {
-            self.rebuild(node);
-        }
-        ok
     }
 
     fn rebuild(&mut self, node: &mut Node) {
