@@ -8,7 +8,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
-from conftest import MODE_CODES, STATE_FIELDS, parse_state, stamp_ns
+from conftest import MODE_CODES, PAPER, REGULATION, STATE_FIELDS, parse_state, stamp_ns
 
 DEFAULT = QoSProfile(depth=10)  # rclpy's default: reliable, volatile, keep-last 10
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -19,8 +19,10 @@ def finite(xs):
 
 
 def test_echo_all_topics_realtime(launch, ros):
-    plant = launch("plant")
-    ctrl = launch("controller")
+    # regulation: no scheduled force event, so the mode stays vibration_suppression however long
+    # discovery takes
+    plant = launch("plant", params_files=(PAPER, REGULATION))
+    ctrl = launch("controller", params_files=(PAPER, REGULATION))
     got = {k: [] for k in ["joint_states", "motor_states", "wrench", "mode", "state", "diagnostics"]}
 
     def keep(key, limit=400):
@@ -65,7 +67,7 @@ def test_echo_all_topics_realtime(launch, ros):
     assert all(b > a for a, b in zip(ws, ws[1:])), "fjr/wrench stamps not increasing"
 
     assert got["mode"][0].data in ("vibration_suppression", "transition", "compliance")
-    assert got["mode"][-1].data == "vibration_suppression"  # no force event during the first seconds
+    assert got["mode"][-1].data == "vibration_suppression"  # no force event in regulation
 
     labels = [l for l, _ in STATE_FIELDS]
     prev = None
