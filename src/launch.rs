@@ -15,6 +15,7 @@ use fjr_ros::context::{latched_qos, state_qos};
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::ros_args::RosArgs;
 use fjr_ros::topics;
+use ros2_client::qos::History;
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -96,6 +97,9 @@ pub fn resolve(opts: &LaunchOptions) -> Result<ScenarioParams, String> {
     ScenarioParams::resolve_each(&plant, &ctrl, &opts.namespace).map_err(|e| e.to_string())
 }
 
+/// History depth of the monitor's state subscription (about 0.15 s of lockstep states).
+const MONITOR_DEPTH: usize = 1000;
+
 /// Runs both nodes until the scenario time reaches `opts.duration` or `stop` turns true.
 pub async fn launch(
     opts: &LaunchOptions,
@@ -115,11 +119,15 @@ pub async fn launch(
         mon_id.node_name()?,
         ros2_client::NodeOptions::new().enable_rosout(false),
     )?;
+    // A deep reader history: in lockstep the loop can outrun the monitor for a while (a loaded
+    // machine), and keep-last 10 would then drop states the summary needs.
     let state_sub = topics::subscription::<Float64MultiArray>(
         &mut mon,
         &mon_id,
         "fjr/controller/state",
-        &state_qos(),
+        &state_qos().history(History::KeepLast {
+            depth: MONITOR_DEPTH,
+        }),
     )?;
     let mode_sub = topics::subscription::<StringMsg>(
         &mut mon,
@@ -155,7 +163,11 @@ pub async fn launch(
     let mut t0: Option<f64> = None;
     let mut last_print = Instant::now();
     let mut plant_result = None;
-    let mut drain_until: Option<Instant> = None;
+    // After the plant stops: collect the answers still in flight until the run is complete or
+    // nothing has arrived for `drain_idle` (a fixed deadline would cut the tail on a loaded machine).
+    let mut draining = false;
+    let mut last_rx = Instant::now();
+    let drain_idle = Duration::from_millis(if lockstep { 500 } else { 200 });
     let last_k = scenario.steps() as f64;
     loop {
         let timeout = tokio::time::sleep(Duration::from_millis(50));
@@ -169,6 +181,7 @@ pub async fn launch(
                         let t = if lockstep { (stamp / dt).round() * dt } else { stamp - t0 };
                         let x = fjr_core::model::FjrState { q: m.q, dq: m.dq, theta: m.theta, dtheta: m.dtheta };
                         samples.push(Sample { t, state: x, f_e: m.f_e, out });
+                        last_rx = Instant::now();
                     }
                 }
             }
@@ -185,8 +198,8 @@ pub async fn launch(
             }
             r = &mut plant_task, if plant_result.is_none() => {
                 plant_result = Some(r.context("plant task")??);
-                // Collect the answers still in flight, then stop.
-                drain_until = Some(Instant::now() + Duration::from_millis(if lockstep { 500 } else { 200 }));
+                draining = true;
+                last_rx = Instant::now();
             }
             _ = stop.changed() => {
                 if *stop.borrow() { let _ = stop_tx.send(true); }
@@ -204,9 +217,9 @@ pub async fn launch(
             }
             last_print = Instant::now();
         }
-        if let Some(until) = drain_until {
+        if draining {
             let complete = lockstep && samples.last().is_some_and(|s| (s.t / dt).round() >= last_k);
-            if complete || Instant::now() >= until {
+            if complete || last_rx.elapsed() >= drain_idle {
                 break;
             }
         }

@@ -69,7 +69,14 @@ fn lockstep_regulation_converges_to_q_d() {
         return;
     }
     let r = run(&opts(&["regulation"], 6.0, 61));
-    assert_eq!(r.samples.len(), 6001, "every state answered and observed");
+    let missing: Vec<usize> = (0..=6000)
+        .filter(|&k| !r.samples.iter().any(|s| (s.t / 1e-3).round() as usize == k))
+        .collect();
+    assert!(
+        missing.is_empty() && r.samples.len() == 6001,
+        "every state answered and observed: {} samples, missing k = {missing:?}",
+        r.samples.len()
+    );
     assert!(r.metrics.final_error_norm < 1e-3, "{}", r.metrics.table());
     assert!(
         r.metrics

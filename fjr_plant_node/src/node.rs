@@ -26,6 +26,9 @@ use tokio::sync::watch;
 /// How often, in lockstep, an unanswered state is published again (discovery, lost samples).
 const LOCKSTEP_RESEND: Duration = Duration::from_millis(20);
 
+/// How long, at the end of a lockstep run, the plant waits for the answer to its final state.
+const FINAL_ANSWER_TIMEOUT: Duration = Duration::from_secs(2);
+
 fn check(p: &ParamSet) -> Result<(), ParamError> {
     plant_config(p).map(|_| ())
 }
@@ -370,11 +373,48 @@ impl PlantNode {
             tau = self.logic.step(self.logic.t()).tau;
             self.report_phase(&mut last_phase);
         }
-        // Publish the final state so every step has its state on the wire.
+        // Publish the final state so every step has its state on the wire, and wait (bounded) for
+        // its answer: only that proves the state left this process before the writers go (on a
+        // loaded machine a sample still queued at exit is lost). The answer is not applied.
         let stamp = self.stamp(Time::ZERO);
         self.publish_state(stamp, self.logic.t(), &tau);
+        if !*stop.borrow() {
+            self.await_answer(stamp, stop, &tau).await;
+        }
         self.publish_diagnostics(wall.elapsed().as_secs_f64());
         Ok(self.summary())
+    }
+
+    /// Waits up to [`FINAL_ANSWER_TIMEOUT`] (or until stopped) for a command stamped `stamp`,
+    /// republishing the state every [`LOCKSTEP_RESEND`]; false when none came.
+    async fn await_answer(
+        &mut self,
+        stamp: Time,
+        stop: &mut watch::Receiver<bool>,
+        tau: &Vector2<f64>,
+    ) -> bool {
+        let deadline = tokio::time::Instant::now() + FINAL_ANSWER_TIMEOUT;
+        while !*stop.borrow() {
+            let got = tokio::select! {
+                r = self.torque_sub.async_take() => Some(r),
+                _ = tokio::time::sleep(LOCKSTEP_RESEND) => None,
+                _ = tokio::time::sleep_until(deadline) => break,
+                _ = stop.changed() => continue,
+            };
+            match got {
+                Some(Ok((msg, _))) if msg.header.stamp == stamp => return true,
+                Some(_) => {}
+                None => self.publish_state(stamp, self.logic.t(), tau),
+            }
+        }
+        if !*stop.borrow() {
+            log::warn!(
+                "{}: the final state (t = {:.3} s) went unanswered",
+                self.id.fully_qualified_name(),
+                self.logic.t()
+            );
+        }
+        false
     }
 
     /// use_sim_time in realtime mode: one control period per `dt` of the external /clock (several if
