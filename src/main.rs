@@ -398,11 +398,11 @@ fn launch(params: ParamArgs, lockstep: bool, duration: f64, namespace: String) -
         result.controller.counters.answered,
         result.controller.counters.rejected
     );
-    let refused = result.plant.failed_publishes + result.controller.failed_publishes;
-    let rebuilt = result.plant.writer_rebuilds + result.controller.writer_rebuilds;
-    if refused > 0 || rebuilt > 0 {
+    let dds = result.plant.publishers + result.controller.publishers;
+    if dds != Default::default() {
         println!(
-            "  DDS: {refused} samples refused, {rebuilt} stalled writers replaced (a subscriber stopped acknowledging)"
+            "  DDS: {} samples refused, {} stalled writers replaced (a subscriber stopped acknowledging)",
+            dds.failed, dds.rebuilds
         );
     }
     for (t, mode) in &result.transitions {

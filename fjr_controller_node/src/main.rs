@@ -15,8 +15,8 @@ fn main() -> ExitCode {
                  {} samples refused by DDS, {} writers replaced)",
                 s.counters.answered,
                 s.counters.rejected,
-                s.failed_publishes,
-                s.writer_rebuilds
+                s.publishers.failed,
+                s.publishers.rebuilds
             );
             Ok(())
         },

@@ -15,7 +15,7 @@ use fjr_ros::context::{latched_qos, state_qos};
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::node_params::{self, LiveParams};
-use fjr_ros::resilient::ResilientPublisher;
+use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::topics;
 use ros2_client::{Context, Node, Subscription};
 use std::sync::mpsc;
@@ -48,10 +48,8 @@ pub fn resolve_params(
 pub struct ControllerSummary {
     /// Counters.
     pub counters: crate::logic::Counters,
-    /// Samples the DDS writers refused (a full reliable window).
-    pub failed_publishes: u64,
-    /// Writers replaced after a stall (see [`ResilientPublisher`]).
-    pub writer_rebuilds: u64,
+    /// Samples refused and writers replaced, over every publisher (see [`ResilientPublisher`]).
+    pub publishers: PublisherHealth,
 }
 
 /// The controller node (endpoints declared before the node: they must be dropped first).
@@ -170,11 +168,9 @@ impl ControllerNode {
                 }
             }
         }
-        let (failed_publishes, writer_rebuilds) = self.publisher_health();
         let summary = ControllerSummary {
             counters: self.logic.counters(),
-            failed_publishes,
-            writer_rebuilds,
+            publishers: self.publisher_health(),
         };
         fjr_ros::shutdown_node(self, spin).await;
         Ok(summary)
@@ -264,7 +260,7 @@ impl ControllerNode {
     }
 
     fn publish_diagnostics(&mut self) {
-        let (failed, rebuilds) = self.publisher_health();
+        let health = self.publisher_health();
         let c = self.logic.counters();
         let stale = self.logic.is_stale();
         let level = if stale {
@@ -295,7 +291,7 @@ impl ControllerNode {
             name: format!("{CONTROLLER_NODE}: control loop"),
             message,
             hardware_id: self.id.fully_qualified_name(),
-            values: vec![
+            values: [
                 KeyValue::new("law", self.logic.controller().config().law.as_str()),
                 KeyValue::new("mode", self.logic.mode().map_or("-", |m| m.as_str())),
                 KeyValue::new("omega", format!("{:.6}", st.omega)),
@@ -305,14 +301,15 @@ impl ControllerNode {
                 KeyValue::new("out_of_order_states", c.out_of_order),
                 KeyValue::new("saturated_periods", c.saturated),
                 KeyValue::new("stale_events", c.stale_events),
-                KeyValue::new("failed_publishes", failed),
-                KeyValue::new("writer_rebuilds", rebuilds),
                 KeyValue::new("mean_publish_time_us", format!("{:.1}", mean * 1e6)),
                 KeyValue::new(
                     "max_publish_time_us",
                     format!("{:.1}", self.latency_max * 1e6),
                 ),
-            ],
+            ]
+            .into_iter()
+            .chain(health.key_values())
+            .collect(),
         };
         self.latency_max = 0.0;
         // On simulated time, stamp with it (the time of the last state answered), as every topic.
@@ -331,17 +328,20 @@ impl ControllerNode {
         self.diag_pub.publish(&mut self.node, msg);
     }
 
-    /// Samples refused and writers replaced, over every publisher (see [`ResilientPublisher`]).
-    fn publisher_health(&self) -> (u64, u64) {
-        let mut all = vec![
-            (self.cmd_pub.failed(), self.cmd_pub.rebuilds()),
-            (self.mode_pub.failed(), self.mode_pub.rebuilds()),
-            (self.state_pub.failed(), self.state_pub.rebuilds()),
-            (self.diag_pub.failed(), self.diag_pub.rebuilds()),
-        ];
-        if let Some(p) = &self.ros2_control_pub {
-            all.push((p.failed(), p.rebuilds()));
-        }
-        all.iter().fold((0, 0), |(f, r), (a, b)| (f + a, r + b))
+    /// Samples refused and writers replaced, over every publisher.
+    fn publisher_health(&self) -> PublisherHealth {
+        [
+            self.cmd_pub.health(),
+            self.mode_pub.health(),
+            self.state_pub.health(),
+            self.diag_pub.health(),
+        ]
+        .into_iter()
+        .chain(
+            self.ros2_control_pub
+                .as_ref()
+                .map(ResilientPublisher::health),
+        )
+        .sum()
     }
 }

@@ -17,8 +17,8 @@ fn main() -> ExitCode {
                 s.counters.steps,
                 s.counters.commands,
                 s.counters.rejected_commands,
-                s.failed_publishes,
-                s.writer_rebuilds
+                s.publishers.failed,
+                s.publishers.rebuilds
             );
             Ok(())
         },

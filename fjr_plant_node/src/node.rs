@@ -15,7 +15,7 @@ use fjr_ros::context::{clock_publisher_qos, state_qos};
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::node_params::{self, LiveParams};
-use fjr_ros::resilient::ResilientPublisher;
+use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::sim_clock::{ClockFollower, CLOCK_TOPIC};
 use fjr_ros::topics::{self, take_all};
 use ros2_client::{Context, Node, Subscription};
@@ -50,10 +50,8 @@ pub struct PlantSummary {
     pub counters: crate::logic::Counters,
     /// Phase at the end.
     pub phase: Phase,
-    /// Samples the DDS writers refused (a full reliable window).
-    pub failed_publishes: u64,
-    /// Writers replaced after a stall (see [`ResilientPublisher`]).
-    pub writer_rebuilds: u64,
+    /// Samples refused and writers replaced, over every publisher (see [`ResilientPublisher`]).
+    pub publishers: PublisherHealth,
 }
 
 /// The plant node. Fields are dropped in order: endpoints before the node (ros2-client logs errors
@@ -502,33 +500,29 @@ impl PlantNode {
     }
 
     fn summary(&self) -> PlantSummary {
-        let (failed_publishes, writer_rebuilds) = self.publisher_health();
         PlantSummary {
             t: self.logic.t(),
             counters: self.logic.counters(),
             phase: self.logic.phase(),
-            failed_publishes,
-            writer_rebuilds,
+            publishers: self.publisher_health(),
         }
     }
 
-    /// Samples refused and writers replaced, over every publisher (see [`ResilientPublisher`]).
-    fn publisher_health(&self) -> (u64, u64) {
-        let [a, b, c, d] = [
-            (self.joint_pub.failed(), self.joint_pub.rebuilds()),
-            (self.motor_pub.failed(), self.motor_pub.rebuilds()),
-            (self.wrench_pub.failed(), self.wrench_pub.rebuilds()),
-            (self.diag_pub.failed(), self.diag_pub.rebuilds()),
-        ];
-        let e = self
-            .clock
-            .as_ref()
-            .map_or((0, 0), |p| (p.failed(), p.rebuilds()));
-        (a.0 + b.0 + c.0 + d.0 + e.0, a.1 + b.1 + c.1 + d.1 + e.1)
+    /// Samples refused and writers replaced, over every publisher.
+    fn publisher_health(&self) -> PublisherHealth {
+        [
+            self.joint_pub.health(),
+            self.motor_pub.health(),
+            self.wrench_pub.health(),
+            self.diag_pub.health(),
+        ]
+        .into_iter()
+        .chain(self.clock.as_ref().map(ResilientPublisher::health))
+        .sum()
     }
 
     fn publish_diagnostics(&mut self, now: f64) {
-        let (failed, rebuilds) = self.publisher_health();
+        let health = self.publisher_health();
         let c = self.logic.counters();
         let stamp = self.stamp(Time::now());
         let s = &mut self.stats;
@@ -564,9 +558,8 @@ impl PlantNode {
             KeyValue::new("injected_wrenches", c.wrenches),
             KeyValue::new("rejected_wrenches", c.rejected_wrenches),
             KeyValue::new("watchdog_trips", c.watchdog_trips),
-            KeyValue::new("failed_publishes", failed),
-            KeyValue::new("writer_rebuilds", rebuilds),
         ];
+        values.extend(health.key_values());
         if self.lockstep {
             let rtt = if s.rtt_n > 0 {
                 s.rtt_sum / s.rtt_n as f64

@@ -10,15 +10,14 @@
 //! showed a Fast DDS reader doing so after a start-up race). For a control loop that is a dead
 //! link.
 //!
-//! [`ResilientPublisher`] watches its own publish results. When every publish has failed for
-//! [`StallPolicy::hold`] seconds and at least [`StallPolicy::min_failures`] times (by default:
-//! at the first refusal), it replaces the DDS writer with a new one on the same topic and QoS. The new writer starts with an empty
+//! [`ResilientPublisher`] replaces its DDS writer with a new one on the same topic and QoS at the
+//! first refusal: RustDDS refuses a sample only when 8192 are unacknowledged (or not yet sent),
+//! which no live reader reaches (RustDDS piggybacks a heartbeat on every sample, so a live reader
+//! on the same machine acknowledges within milliseconds). The new writer starts with an empty
 //! window: healthy readers match it within milliseconds and lose only the samples of the stall; a
 //! reader that is still stuck can block the new writer only after another full window.
 
-use std::time::Instant;
-
-use fjr_msgs::RosMessage;
+use fjr_msgs::{KeyValue, RosMessage};
 use ros2_client::{qos::Durability, Node, Publisher, QosProfile, WriteError};
 use serde::Serialize;
 
@@ -27,62 +26,38 @@ use crate::{
     topics::{self, TopicError},
 };
 
-/// When a run of failed publishes counts as a stalled writer.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StallPolicy {
-    /// Every publish failed for at least this long \[s\].
-    pub hold: f64,
-    /// ... and at least this many times (a slow topic must not be rebuilt on one failure).
-    pub min_failures: u32,
+/// What publishers have suffered: samples refused and writers replaced. Sums over publishers.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PublisherHealth {
+    /// Samples the DDS writers refused (a full reliable window, or another write error).
+    pub failed: u64,
+    /// Writers replaced after a refusal.
+    pub rebuilds: u64,
 }
 
-impl Default for StallPolicy {
-    /// The first refusal. RustDDS refuses a sample only when 8192 are unacknowledged (or not
-    /// yet sent), which no live reader reaches (8 s behind at 1 kHz; RustDDS piggybacks a
-    /// heartbeat on every sample, so a live reader on the same machine acknowledges within
-    /// milliseconds): one refusal already proves a stall, and every further one is a lost sample.
-    fn default() -> Self {
-        StallPolicy {
-            hold: 0.0,
-            min_failures: 1,
+impl PublisherHealth {
+    /// The `/diagnostics` values: `failed_publishes`, `writer_rebuilds`.
+    pub fn key_values(&self) -> [KeyValue; 2] {
+        [
+            KeyValue::new("failed_publishes", self.failed),
+            KeyValue::new("writer_rebuilds", self.rebuilds),
+        ]
+    }
+}
+
+impl std::ops::Add for PublisherHealth {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        PublisherHealth {
+            failed: self.failed + o.failed,
+            rebuilds: self.rebuilds + o.rebuilds,
         }
     }
 }
 
-/// Pure bookkeeping of consecutive publish failures; says when to rebuild.
-#[derive(Debug, Clone, Default)]
-pub struct StallDetector {
-    policy: StallPolicy,
-    first_failure: Option<f64>,
-    failures: u32,
-}
-
-impl StallDetector {
-    /// A detector with `policy`.
-    pub fn new(policy: StallPolicy) -> Self {
-        StallDetector {
-            policy,
-            first_failure: None,
-            failures: 0,
-        }
-    }
-
-    /// Records one publish result at time `now` \[s, any monotonic origin\]; true when the
-    /// writer should be rebuilt (the detector then starts over).
-    pub fn record(&mut self, ok: bool, now: f64) -> bool {
-        if ok {
-            self.first_failure = None;
-            self.failures = 0;
-            return false;
-        }
-        let since = *self.first_failure.get_or_insert(now);
-        self.failures = self.failures.saturating_add(1);
-        if self.failures >= self.policy.min_failures && now - since >= self.policy.hold {
-            self.first_failure = None;
-            self.failures = 0;
-            return true;
-        }
-        false
+impl std::iter::Sum for PublisherHealth {
+    fn sum<I: Iterator<Item = Self>>(iter: I) -> Self {
+        iter.fold(Self::default(), |a, b| a + b)
     }
 }
 
@@ -93,14 +68,11 @@ pub struct ResilientPublisher<T: RosMessage + Serialize> {
     topic: String,
     qos: QosProfile,
     latched: bool,
-    detector: StallDetector,
-    origin: Instant,
-    failed: u64,
-    rebuilds: u64,
+    health: PublisherHealth,
 }
 
 impl<T: RosMessage + Serialize> ResilientPublisher<T> {
-    /// A publisher of `T` on `topic` as resolved for `id`, with `qos` and the default policy.
+    /// A publisher of `T` on `topic` as resolved for `id`, with `qos`.
     pub fn new(
         node: &mut Node,
         id: &NodeIdentity,
@@ -113,38 +85,27 @@ impl<T: RosMessage + Serialize> ResilientPublisher<T> {
             topic: abs,
             qos: qos.clone(),
             latched: qos.durability == Durability::TransientLocal,
-            detector: StallDetector::new(StallPolicy::default()),
-            origin: Instant::now(),
-            failed: 0,
-            rebuilds: 0,
+            health: PublisherHealth::default(),
         })
     }
 
-    /// Publishes `msg` without blocking; false when the sample was refused. Rebuilds the writer
-    /// when the refusals amount to a stall. On a latched (transient-local) topic the refused
-    /// sample then goes into the new writer, so late joiners still get the last value.
+    /// Publishes `msg` without blocking; false when the sample was refused. A refusal replaces
+    /// the writer; on a latched (transient-local) topic the refused sample then goes into the
+    /// new writer, so late joiners still get the last value.
     pub fn publish(&mut self, node: &mut Node, msg: T) -> bool {
-        let now = self.origin.elapsed().as_secs_f64();
         match self.publisher.publish(msg) {
-            Ok(()) => {
-                self.detector.record(true, now);
-                true
-            }
+            Ok(()) => true,
             Err(WriteError::WouldBlock { data }) => {
-                self.failed += 1;
-                if self.detector.record(false, now) {
-                    self.rebuild(node);
-                    if self.latched {
-                        return self.publisher.publish(data).is_ok();
-                    }
-                }
-                false
+                self.health.failed += 1;
+                self.rebuild(node);
+                self.latched && self.publisher.publish(data).is_ok()
             }
             Err(e) => {
                 // not back-pressure (serialisation, a dead DDS thread): rebuilding would not help
-                self.failed += 1;
-                if self.failed <= 10 || self.failed % 1000 == 0 {
-                    log::error!("{}: publish failed (#{}): {e}", self.topic, self.failed);
+                self.health.failed += 1;
+                let n = self.health.failed;
+                if n <= 10 || n % 1000 == 0 {
+                    log::error!("{}: publish failed (#{n}): {e}", self.topic);
                 }
                 false
             }
@@ -155,26 +116,21 @@ impl<T: RosMessage + Serialize> ResilientPublisher<T> {
         match topics::publisher_abs(node, &self.topic, &self.qos) {
             Ok(p) => {
                 self.publisher = p;
-                self.rebuilds += 1;
+                self.health.rebuilds += 1;
                 log::warn!(
                     "{}: DDS refused a sample (8192 outstanding: a matched reader stopped \
                      acknowledging); replaced the writer (#{})",
                     self.topic,
-                    self.rebuilds
+                    self.health.rebuilds
                 );
             }
             Err(e) => log::error!("{}: replacing a stalled writer failed: {e}", self.topic),
         }
     }
 
-    /// Samples refused so far.
-    pub fn failed(&self) -> u64 {
-        self.failed
-    }
-
-    /// Writers replaced so far.
-    pub fn rebuilds(&self) -> u64 {
-        self.rebuilds
+    /// Samples refused and writers replaced so far.
+    pub fn health(&self) -> PublisherHealth {
+        self.health
     }
 
     /// The resolved topic name.
@@ -190,53 +146,25 @@ impl<T: RosMessage + Serialize> ResilientPublisher<T> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-
-    const PATIENT: StallPolicy = StallPolicy {
-        hold: 0.5,
-        min_failures: 5,
-    };
+    use super::PublisherHealth;
 
     #[test]
-    fn successes_never_rebuild() {
-        for policy in [StallPolicy::default(), PATIENT] {
-            let mut d = StallDetector::new(policy);
-            assert!((0..10_000).all(|k| !d.record(true, k as f64 * 1e-3)));
-        }
-    }
-
-    #[test]
-    fn by_default_the_first_refusal_rebuilds() {
-        let mut d = StallDetector::new(StallPolicy::default());
-        assert!(!d.record(true, 0.0));
-        assert!(d.record(false, 0.001));
-        assert!(d.record(false, 0.002));
-    }
-
-    #[test]
-    fn a_stall_rebuilds_once_per_hold() {
-        let mut d = StallDetector::new(PATIENT);
-        let rebuilt: Vec<usize> = (0..2000)
-            .filter(|&k| d.record(false, k as f64 * 1e-3))
-            .collect();
-        // failures from t = 0: rebuild at 0.5 s, then the next run of failures from 0.501 s.
-        assert_eq!(rebuilt, vec![500, 1001, 1502]);
-    }
-
-    #[test]
-    fn a_success_resets_the_run() {
-        let mut d = StallDetector::new(PATIENT);
-        for k in 0..2000 {
-            let ok = k % 400 == 399; // 399 failures, then one success
-            assert!(!d.record(ok, k as f64 * 1e-3), "k = {k}");
-        }
-    }
-
-    #[test]
-    fn a_slow_topic_needs_min_failures() {
-        // 1 Hz: four failures over 3 s are not yet a stall, the fifth is.
-        let mut d = StallDetector::new(PATIENT);
-        let r: Vec<bool> = (0..5).map(|k| d.record(false, k as f64)).collect();
-        assert_eq!(r, vec![false, false, false, false, true]);
+    fn health_sums_over_publishers() {
+        let h = |failed, rebuilds| PublisherHealth { failed, rebuilds };
+        assert_eq!(
+            [h(1, 1), h(0, 0), h(3, 2)]
+                .into_iter()
+                .sum::<PublisherHealth>(),
+            h(4, 3)
+        );
+        let kv = h(4, 3).key_values();
+        assert_eq!(
+            (kv[0].key.as_str(), kv[0].value.as_str()),
+            ("failed_publishes", "4")
+        );
+        assert_eq!(
+            (kv[1].key.as_str(), kv[1].value.as_str()),
+            ("writer_rebuilds", "3")
+        );
     }
 }
