@@ -262,7 +262,7 @@ fn plant_with_use_sim_time_follows_an_external_clock() {
         // advancing in 10 ms ticks.
         let ctx = fjr_ros::context::create_context_in_domain(65).unwrap();
         let (id, mut node) = side_node(&ctx, "external_clock");
-        let clock = fjr_ros::sim_clock::ClockPublisher::new(&mut node, &id).unwrap();
+        let mut clock = fjr_ros::sim_clock::ClockPublisher::new(&mut node, &id).unwrap();
         let (stop_tx, mut stop_rx) = watch::channel(false);
         let ticker = tokio::spawn(async move {
             let mut k = 0u64;
@@ -270,19 +270,22 @@ fn plant_with_use_sim_time_follows_an_external_clock() {
             loop {
                 tokio::select! {
                     _ = iv.tick() => {}
-                    _ = stop_rx.changed() => return k,
+                    _ = stop_rx.changed() => break,
                 }
-                clock
-                    .publish(Time::from_nanos(100_000_000_000 + k * 10_000_000))
-                    .unwrap();
+                assert!(clock.publish(
+                    &mut node,
+                    Time::from_nanos(100_000_000_000 + k * 10_000_000)
+                ));
                 k += 1;
             }
+            drop(clock); // endpoints before their node
+            drop(node);
+            k
         });
         let (_tx, rx) = watch::channel(false);
         let r = launch(&o, p, rx).await.unwrap();
         stop_tx.send(true).unwrap();
         let k = ticker.await.unwrap();
-        drop(node);
         (r, k)
     });
     assert!(

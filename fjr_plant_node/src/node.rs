@@ -9,14 +9,14 @@ use fjr_msgs::convert::{
     joint_state, joint_state_effort, wrench_force, wrench_stamped, BASE_FRAME,
 };
 use fjr_msgs::{
-    Clock, DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, Time, WrenchStamped,
+    DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, Time, WrenchStamped,
 };
-use fjr_ros::context::{clock_publisher_qos, state_qos};
+use fjr_ros::context::state_qos;
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::node_params::{self, LiveParams};
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
-use fjr_ros::sim_clock::{ClockFollower, CLOCK_TOPIC};
+use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
 use fjr_ros::topics::{self, take_all};
 use ros2_client::{Context, Node, Subscription};
 use std::sync::mpsc;
@@ -61,7 +61,7 @@ pub struct PlantNode {
     motor_pub: ResilientPublisher<JointState>,
     wrench_pub: ResilientPublisher<WrenchStamped>,
     diag_pub: ResilientPublisher<DiagnosticArray>,
-    clock: Option<ResilientPublisher<Clock>>,
+    clock: Option<ClockPublisher>,
     clock_follower: Option<ClockFollower>,
     torque_sub: Subscription<JointState>,
     wrench_sub: Subscription<WrenchStamped>,
@@ -108,12 +108,7 @@ impl PlantNode {
         let wrench_pub = ResilientPublisher::new(&mut node, &id, "fjr/wrench", &q)?;
         let diag_pub = ResilientPublisher::new(&mut node, &id, "/diagnostics", &q)?;
         let clock = if lockstep {
-            Some(ResilientPublisher::new(
-                &mut node,
-                &id,
-                CLOCK_TOPIC,
-                &clock_publisher_qos(),
-            )?)
+            Some(ClockPublisher::new(&mut node, &id)?)
         } else {
             None
         };
@@ -208,7 +203,7 @@ impl PlantNode {
         self.wrench_pub
             .publish(node, wrench_stamped(stamp, BASE_FRAME, &f));
         if let Some(c) = self.clock.as_mut() {
-            c.publish(node, Clock { clock: stamp });
+            c.publish(node, stamp);
         }
     }
 
@@ -517,7 +512,7 @@ impl PlantNode {
             self.diag_pub.health(),
         ]
         .into_iter()
-        .chain(self.clock.as_ref().map(ResilientPublisher::health))
+        .chain(self.clock.as_ref().map(ClockPublisher::health))
         .sum()
     }
 

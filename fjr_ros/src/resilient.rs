@@ -132,16 +132,6 @@ impl<T: RosMessage + Serialize> ResilientPublisher<T> {
     pub fn health(&self) -> PublisherHealth {
         self.health
     }
-
-    /// The resolved topic name.
-    pub fn topic(&self) -> &str {
-        &self.topic
-    }
-
-    /// The current DDS writer.
-    pub fn publisher(&self) -> &Publisher<T> {
-        &self.publisher
-    }
 }
 
 #[cfg(test)]

@@ -7,38 +7,40 @@
 //! instead of `Node::time_now()`.
 
 use fjr_msgs::{Clock, Time};
-use ros2_client::{Node, Publisher, Subscription, WriteError};
+use ros2_client::{Node, Subscription};
 
 use crate::{
     context::{clock_publisher_qos, clock_qos},
     names::NodeIdentity,
+    resilient::{PublisherHealth, ResilientPublisher},
     topics::{self, TopicError},
 };
 
 /// The topic name (absolute; still subject to remapping through [`NodeIdentity`]).
 pub const CLOCK_TOPIC: &str = "/clock";
 
-/// Publishes simulated time on `/clock`.
+/// Publishes simulated time on `/clock`, through a [`ResilientPublisher`] (a suspended reader
+/// must not stop the clock).
 pub struct ClockPublisher {
-    publisher: Publisher<Clock>,
+    publisher: ResilientPublisher<Clock>,
 }
 
 impl ClockPublisher {
     /// A `/clock` publisher (after `id`'s remapping) with [`clock_publisher_qos`].
     pub fn new(node: &mut Node, id: &NodeIdentity) -> Result<Self, TopicError> {
         Ok(ClockPublisher {
-            publisher: topics::publisher(node, id, CLOCK_TOPIC, &clock_publisher_qos())?,
+            publisher: ResilientPublisher::new(node, id, CLOCK_TOPIC, &clock_publisher_qos())?,
         })
     }
 
-    /// Publishes `t`. Never blocks; a full send window returns `WouldBlock`.
-    pub fn publish(&self, t: Time) -> Result<(), WriteError<Clock>> {
-        self.publisher.publish(Clock { clock: t })
+    /// Publishes `t` without blocking; false when the sample was refused.
+    pub fn publish(&mut self, node: &mut Node, t: Time) -> bool {
+        self.publisher.publish(node, Clock { clock: t })
     }
 
-    /// The underlying publisher.
-    pub fn publisher(&self) -> &Publisher<Clock> {
-        &self.publisher
+    /// Samples refused and writers replaced so far.
+    pub fn health(&self) -> PublisherHealth {
+        self.publisher.health()
     }
 }
 

@@ -72,7 +72,7 @@ fn rclpy_wire_format() {
         topics::publisher::<fjr_msgs::Float64MultiArray>(&mut node, &id, "terms", &q).unwrap();
     let diag_pub =
         topics::publisher::<fjr_msgs::DiagnosticArray>(&mut node, &id, "/diagnostics", &q).unwrap();
-    let clock_pub = ClockPublisher::new(&mut node, &id).unwrap();
+    let mut clock_pub = ClockPublisher::new(&mut node, &id).unwrap();
     let done_pub = topics::publisher::<StringMsg>(&mut node, &id, "rust_done", &q).unwrap();
     let w_sub =
         topics::subscription::<WrenchStamped>(&mut node, &id, "from_rclpy/wrench", &q).unwrap();
@@ -116,7 +116,7 @@ fn rclpy_wire_format() {
         let _ = w_pub.publish(sample_wrench());
         let _ = terms_pub.publish(sample_terms());
         let _ = diag_pub.publish(sample_diagnostics());
-        let _ = clock_pub.publish(sample_clock().clock);
+        clock_pub.publish(&mut node, sample_clock().clock);
         while let Ok(Some((m, _))) = w_sub.take() {
             got_w.get_or_insert(m);
         }

@@ -100,11 +100,11 @@ fn all_types_and_latch_between_two_contexts() {
         Some(sample_diagnostics())
     );
 
-    let clock_pub = ClockPublisher::new(&mut a, &id_a).unwrap();
+    let mut clock_pub = ClockPublisher::new(&mut a, &id_a).unwrap();
     let mut follower = ClockFollower::new(&mut b, &id_b).unwrap();
     let end = Instant::now() + t;
     while follower.poll().is_none() && Instant::now() < end {
-        clock_pub.publish(sample_clock().clock).unwrap();
+        assert!(clock_pub.publish(&mut a, sample_clock().clock));
         std::thread::sleep(Duration::from_millis(20));
     }
     assert_eq!(follower.latest(), Some(sample_clock().clock));
