@@ -198,18 +198,17 @@ class Ros:
         """Spins until cond() is true; fails with `what` after `timeout` s (or when a process died).
 
         `what` may be a callable, evaluated at failure time, to say what had arrived by then."""
+        describe = what if callable(what) else (lambda: what)
         end = time.monotonic() + timeout
         while True:
             if cond():
                 return
             for p in procs:
                 if not p.alive():
-                    what = what() if callable(what) else what
-                    pytest.fail(f"{p.name} exited with {p.popen.returncode} while waiting for {what}:\n"
+                    pytest.fail(f"{p.name} exited with {p.popen.returncode} while waiting for {describe()}:\n"
                                 + _filtered(p.stderr(), 3000), pytrace=False)
             if time.monotonic() > end:
-                pytest.fail(f"timed out after {timeout} s waiting for {what() if callable(what) else what}",
-                            pytrace=False)
+                pytest.fail(f"timed out after {timeout} s waiting for {describe()}", pytrace=False)
             self.executor.spin_once(timeout_sec=0.01)
 
     def spin_until_future(self, future, timeout, what="service call"):
