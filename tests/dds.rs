@@ -464,6 +464,30 @@ fn bad_torque_commands_are_rejected_counted_and_never_integrated() {
         let (first, _) = states.async_take().await.unwrap();
         let stamp = first.header.stamp;
         assert_eq!(stamp, Time::ZERO, "lockstep starts at t = 0");
+        // Every bad command must reach the plant, but a volatile sample written before our writer
+        // has matched the plant's reader is lost. So first prove the link: a well-formed command
+        // for another period is counted as stale and otherwise ignored; repeat it until the plant
+        // reports one.
+        let probe =
+            fjr_msgs::convert::torque_command(Time::from_nanos(999_000_000), &Vector2::zeros());
+        tokio::time::timeout(std::time::Duration::from_secs(20), async {
+            loop {
+                cmd.publish(probe.clone()).unwrap();
+                let got =
+                    tokio::time::timeout(std::time::Duration::from_millis(100), diag.async_take());
+                if let Ok(Ok((d, _))) = got.await {
+                    let plant = d
+                        .status
+                        .iter()
+                        .find(|s| s.name.starts_with("fjr_plant_node"));
+                    if plant.is_some_and(|s| !matches!(diag_value(s, "stale_commands"), "" | "0")) {
+                        return;
+                    }
+                }
+            }
+        })
+        .await
+        .expect("the plant never heard our command writer");
         let good = fjr_msgs::convert::torque_command(stamp, &Vector2::new(24.0, 3.0));
         let mut nan = good.clone();
         nan.effort[1] = f64::NAN;
