@@ -142,12 +142,9 @@ pub async fn launch(
         identity(CONTROLLER_NODE, &opts.namespace)?,
         params.controller.clone(),
     )?;
-    // In lockstep nothing may be lost: wait until the monitor hears the controller's state topic.
-    if lockstep {
-        tokio::time::timeout(Duration::from_secs(10), state_sub.wait_for_publisher(&mon))
-            .await
-            .context("the launch monitor did not discover the controller within 10 s")?;
-    }
+    // The monitor's readers exist before the controller's writers, in the same participant: they
+    // match as the writers are created. (ros2-client's `wait_for_publisher` would need a spinner,
+    // which fjr does not run; see fjr_ros::param_server.)
     let ctrl_task = tokio::spawn(controller.run(stop_rx.clone()));
     let plant = PlantNode::new(
         &ctx,

@@ -15,6 +15,7 @@ use fjr_ros::context::{latched_qos, state_qos};
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::node_params::{self, LiveParams};
+use fjr_ros::param_server::{self, ParamServer, ParamStore};
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::topics;
 use ros2_client::{Context, Node, Subscription};
@@ -54,6 +55,7 @@ pub struct ControllerSummary {
 
 /// The controller node (endpoints declared before the node: they must be dropped first).
 pub struct ControllerNode {
+    param_server: Option<ParamServer>,
     cmd_pub: ResilientPublisher<JointState>,
     mode_pub: ResilientPublisher<StringMsg>,
     state_pub: ResilientPublisher<Float64MultiArray>,
@@ -84,9 +86,9 @@ impl ControllerNode {
         let ros2_control = params
             .bool("ros2_control.enabled")
             .then(|| params.str("ros2_control.topic").to_string());
-        let (opts, live, param_rx) = node_params::declare(params, check)?;
+        let (store, live, param_rx) = ParamStore::new(params, check, id.fully_qualified_name());
         let mut node = ctx
-            .new_node(id.node_name()?, opts.enable_rosout(true))
+            .new_node(id.node_name()?, param_server::node_options())
             .context("creating the controller node")?;
         let q = state_qos();
         let cmd_pub = ResilientPublisher::new(&mut node, &id, "fjr/torque_cmd", &q)?;
@@ -101,7 +103,9 @@ impl ControllerNode {
         let joint_sub = topics::subscription(&mut node, &id, "joint_states", &q)?;
         let motor_sub = topics::subscription(&mut node, &id, "motor_states", &q)?;
         let wrench_sub = topics::subscription(&mut node, &id, "fjr/wrench", &q)?;
+        let param_server = Some(ParamServer::new(&mut node, store)?);
         Ok(Self {
+            param_server,
             cmd_pub,
             mode_pub,
             state_pub,
@@ -126,8 +130,11 @@ impl ControllerNode {
 
     /// Answers states until `stop` turns true.
     pub async fn run(mut self, mut stop: watch::Receiver<bool>) -> Result<ControllerSummary> {
-        let spinner = self.node.spinner().context("starting the spinner")?;
-        let spin = tokio::spawn(spinner.spin());
+        let serving = self
+            .param_server
+            .take()
+            .context("the node has already run")?
+            .spawn();
         log::info!(
             "{}: {} controller, waiting for states on {}",
             self.id.fully_qualified_name(),
@@ -172,7 +179,7 @@ impl ControllerNode {
             counters: self.logic.counters(),
             publishers: self.publisher_health(),
         };
-        fjr_ros::shutdown_node(self, spin).await;
+        fjr_ros::shutdown_node(self, serving).await;
         Ok(summary)
     }
 

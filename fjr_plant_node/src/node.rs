@@ -15,6 +15,7 @@ use fjr_ros::context::state_qos;
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::node_params::{self, LiveParams};
+use fjr_ros::param_server::{self, ParamServer, ParamStore};
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
 use fjr_ros::topics::{self, take_all};
@@ -57,6 +58,7 @@ pub struct PlantSummary {
 /// The plant node. Fields are dropped in order: endpoints before the node (ros2-client logs errors
 /// when a node goes before its endpoints).
 pub struct PlantNode {
+    param_server: Option<ParamServer>,
     joint_pub: ResilientPublisher<JointState>,
     motor_pub: ResilientPublisher<JointState>,
     wrench_pub: ResilientPublisher<WrenchStamped>,
@@ -98,9 +100,9 @@ impl PlantNode {
         let follow_clock = !lockstep && params.bool("use_sim_time");
         let sim_time = lockstep || follow_clock;
         let diag_period = params.f64("diagnostics_period");
-        let (opts, live, param_rx) = node_params::declare(params, check)?;
+        let (store, live, param_rx) = ParamStore::new(params, check, id.fully_qualified_name());
         let mut node = ctx
-            .new_node(id.node_name()?, opts.enable_rosout(true))
+            .new_node(id.node_name()?, param_server::node_options())
             .context("creating the plant node")?;
         let q = state_qos();
         let joint_pub = ResilientPublisher::new(&mut node, &id, "joint_states", &q)?;
@@ -119,7 +121,9 @@ impl PlantNode {
         };
         let torque_sub = topics::subscription(&mut node, &id, "fjr/torque_cmd", &q)?;
         let wrench_sub = topics::subscription(&mut node, &id, "fjr/wrench_cmd", &q)?;
+        let param_server = Some(ParamServer::new(&mut node, store)?);
         Ok(Self {
+            param_server,
             joint_pub,
             motor_pub,
             wrench_pub,
@@ -146,8 +150,11 @@ impl PlantNode {
         mut stop: watch::Receiver<bool>,
         max_time: Option<f64>,
     ) -> Result<PlantSummary> {
-        let spinner = self.node.spinner().context("starting the spinner")?;
-        let spin = tokio::spawn(spinner.spin());
+        let serving = self
+            .param_server
+            .take()
+            .context("the node has already run")?
+            .spawn();
         log::info!(
             "{}: {} mode at {} Hz; motors braked until the first command on {}",
             self.id.fully_qualified_name(),
@@ -177,7 +184,7 @@ impl PlantNode {
             self = node;
             r
         };
-        fjr_ros::shutdown_node(self, spin).await;
+        fjr_ros::shutdown_node(self, serving).await;
         summary
     }
 

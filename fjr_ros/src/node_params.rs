@@ -1,12 +1,11 @@
 //! A node's parameters, end to end: resolved from `--params-file`s and `-p` overrides (which always
-//! win), declared on the node's parameter services, validated on every runtime set with the same
-//! rules and messages as the files, and handed to the control loop through a channel.
+//! win), served on the node's parameter services ([`crate::param_server`]), validated on every
+//! runtime set with the same rules and messages as the files, and read by the control loop from
+//! [`LiveParams`].
 
-use crate::params_bridge::{node_options_with_param_channel, ParamBridgeError};
 use crate::ros_args::RosArgs;
 use fjr_core::params::{ParamError, ParamSet, ParamSources, ParamSpec, ParamValue};
-use ros2_client::NodeOptions;
-use std::sync::{mpsc, Arc, Mutex};
+use std::sync::{Arc, Mutex};
 
 /// Resolves a node's parameters from its command line: every `--params-file` in order (later
 /// override earlier), then every `-p name:=value` (always last, so always winning).
@@ -41,7 +40,7 @@ pub type Check = fn(&ParamSet) -> Result<(), ParamError>;
 /// The live parameters of a running node.
 #[derive(Clone)]
 pub struct LiveParams {
-    current: Arc<Mutex<ParamSet>>,
+    pub(crate) current: Arc<Mutex<ParamSet>>,
 }
 
 impl LiveParams {
@@ -54,9 +53,10 @@ impl LiveParams {
     }
 }
 
-/// Validates one runtime set request against `current`: unchanged values pass (ros2-client replays
-/// every declaration through the validator at start-up), structural parameters are refused with a
-/// reason, others must pass their declaration's rule and the node's cross-parameter `check`.
+/// Validates one runtime set request against `current` and returns the candidate set: unchanged
+/// values pass (so a file written by `ros2 param dump` loads back), structural parameters are
+/// refused as read-only, others must pass their declaration's rule and the node's cross-parameter
+/// `check`.
 pub fn validate_runtime_set(
     current: &ParamSet,
     name: &str,
@@ -82,56 +82,6 @@ pub fn validate_runtime_set(
     Ok(trial)
 }
 
-/// Node options declaring every parameter of `set` with its current value, validating runtime sets
-/// with [`validate_runtime_set`]. Accepted changes update [`LiveParams`] and arrive, by name, on the
-/// returned receiver (the control loop rebuilds its configuration from a snapshot).
-pub fn declare(
-    set: ParamSet,
-    check: Check,
-) -> Result<(NodeOptions, LiveParams, mpsc::Receiver<String>), ParamBridgeError> {
-    let decls: Vec<(String, ParamValue)> = set
-        .iter()
-        .map(|(n, v)| (n.to_string(), v.clone()))
-        .collect();
-    let live = LiveParams {
-        current: Arc::new(Mutex::new(set)),
-    };
-    let for_validator = live.clone();
-    let (opts, rx_values) = node_options_with_param_channel(decls, move |name, value| {
-        let guard = for_validator
-            .current
-            .lock()
-            .map_err(|_| "parameter store poisoned".to_string())?;
-        validate_runtime_set(&guard, name, value, check).map(|_| ())
-    })?;
-    // Apply accepted values to the live set and forward the names; a small relay thread keeps the
-    // ros2-client callbacks free of our locks' contention with the control loop.
-    let (tx, rx) = mpsc::channel();
-    let for_relay = live.clone();
-    std::thread::Builder::new()
-        .name("fjr-params".into())
-        .spawn(move || {
-            for (name, value) in rx_values {
-                if let Ok(mut g) = for_relay.current.lock() {
-                    if g.get(&name) == &coerce(&g, &name, &value) {
-                        continue;
-                    }
-                    if g.set(&name, &value).is_ok() && tx.send(name).is_err() {
-                        break;
-                    }
-                }
-            }
-        })
-        .expect("spawn parameter relay thread");
-    Ok((opts, live, rx))
-}
-
-fn coerce(set: &ParamSet, name: &str, v: &ParamValue) -> ParamValue {
-    set.spec(name)
-        .and_then(|s| fjr_core::params::validate(s, v).ok())
-        .unwrap_or_else(|| v.clone())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -144,7 +94,7 @@ mod tests {
     #[test]
     fn runtime_sets_follow_the_file_rules() {
         let cur = ParamSet::defaults(CONTROLLER_PARAMS);
-        // Unchanged structural value: accepted (start-up replay).
+        // Unchanged structural value: accepted (a dumped file loads back).
         assert!(
             validate_runtime_set(&cur, "control_rate", &ParamValue::Double(1000.0), check).is_ok()
         );

@@ -1,38 +1,8 @@
-//! Glue between fjr_core's parameter values and ros2-client's parameter machinery.
-//!
-//! # How ros2-client 0.12.1 (DDS backend) handles parameters
-//! - **Declaring**: `NodeOptions::declare_parameter(name: &str, value: ParameterValue)`, once
-//!   per parameter, before `Context::new_node`. No descriptor can be given: `describe_parameters`
-//!   always answers `description: "(description missing, not implemented)"`, `read_only:
-//!   false`, no ranges. Read-only and bounds must therefore be enforced by the validator.
-//!   A duplicate name silently keeps the last value (we refuse duplicates instead).
-//! - **Validator**: `NodeOptions::parameter_validator(Box<dyn Fn(&str, &ParameterValue) ->
-//!   Result<(), String> + Send + Sync>)`. Called
-//!   1. at node creation for every declared parameter (in name order, not declaration order);
-//!      the first `Err(reason)` makes `new_node` fail with `NodeCreateError::BadParameter(reason)`;
-//!   2. on every set, local (`Node::set_parameter`) or remote (`set_parameters`,
-//!      `set_parameters_atomically`; atomically: all are validated before any is applied),
-//!      after ros2-client's own checks: undeclared names are refused ("Setting undeclared
-//!      parameter 'x' is not allowed.") and so is a type change ("Cannot change type of
-//!      parameter 'x' from Double to Integer." — so `ros2 param set /n gain 10` on a double is
-//!      refused, as in rclcpp; use `10.0`), unless `allow_undeclared_parameters(true)`.
-//!
-//!   It is never called for the built-in `use_sim_time` (which must be a Boolean).
-//! - **Set action**: `NodeOptions::parameter_set_action(...)`, same signature; called after the
-//!   validator accepted, before the value is stored; also once per declared parameter at node
-//!   creation. An `Err` refuses the set too (but in an atomic set cannot be rolled back).
-//! - Both closures run under a mutex on the spinner task (remote sets) or the caller's thread
-//!   (local sets): keep them quick, and never call `Node` parameter methods from inside them.
-//! - **Refusal reason**: `Err(reason)` becomes `SetParametersResult { successful: false, reason }`
-//!   in the service response: rclpy's `set_parameters` result carries it, and `ros2 param set`
-//!   prints `Setting parameter failed: <reason>`. Accepted sets publish `/parameter_events`.
-//! - The parameter services exist only while a `Spinner` runs (`tokio::spawn(node.spinner()?.spin())`).
-
-use std::collections::BTreeSet;
-use std::sync::mpsc;
+//! Conversions between fjr_core's parameter values and ros2-client's (the wire types of the
+//! parameter services, [`crate::param_server`]).
 
 use fjr_core::params::ParamValue;
-use ros2_client::{NodeOptions, ParameterValue};
+use ros2_client::ParameterValue;
 
 /// Converts a core value to ros2-client's.
 pub fn to_ros_value(v: &ParamValue) -> ParameterValue {
@@ -69,79 +39,6 @@ pub fn from_ros_value(v: &ParameterValue) -> Result<ParamValue, String> {
     })
 }
 
-/// Declaring the parameters failed.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum ParamBridgeError {
-    /// The same name was declared twice.
-    #[error("parameter '{0}' is declared twice")]
-    Duplicate(String),
-}
-
-/// Adds `decls` to `options`, with `validator` deciding every value (at creation and on each
-/// set; its `Err(reason)` reaches the caller of `ros2 param set`) and `on_set` told about every
-/// accepted value (at creation, once per declared parameter, and after each accepted set).
-///
-/// `use_sim_time` is declared by ros2-client itself and never reaches either closure.
-pub fn with_params<V, S>(
-    options: NodeOptions,
-    decls: impl IntoIterator<Item = (String, ParamValue)>,
-    validator: V,
-    on_set: S,
-) -> Result<NodeOptions, ParamBridgeError>
-where
-    V: Fn(&str, &ParamValue) -> Result<(), String> + Send + Sync + 'static,
-    S: Fn(&str, &ParamValue) + Send + Sync + 'static,
-{
-    let mut options = options;
-    let mut seen = BTreeSet::new();
-    for (name, value) in decls {
-        if !seen.insert(name.clone()) {
-            return Err(ParamBridgeError::Duplicate(name));
-        }
-        options = options.declare_parameter(&name, to_ros_value(&value));
-    }
-    Ok(options
-        .allow_undeclared_parameters(false)
-        .parameter_validator(Box::new(move |name, value| {
-            validator(name, &from_ros_value(value)?)
-        }))
-        .parameter_set_action(Box::new(move |name, value| {
-            on_set(name, &from_ros_value(value)?);
-            Ok(())
-        })))
-}
-
-/// [`with_params`] on `NodeOptions::new()` (rosout on, parameter services on).
-pub fn node_options_with_params<V, S>(
-    decls: impl IntoIterator<Item = (String, ParamValue)>,
-    validator: V,
-    on_set: S,
-) -> Result<NodeOptions, ParamBridgeError>
-where
-    V: Fn(&str, &ParamValue) -> Result<(), String> + Send + Sync + 'static,
-    S: Fn(&str, &ParamValue) + Send + Sync + 'static,
-{
-    with_params(NodeOptions::new(), decls, validator, on_set)
-}
-
-/// [`node_options_with_params`] whose accepted values arrive on a channel, for a control loop
-/// that polls `try_recv()` between steps (no locks shared with the spinner). The receiver first
-/// holds one entry per declared parameter (from node creation), then one per accepted set.
-pub fn node_options_with_param_channel<V>(
-    decls: impl IntoIterator<Item = (String, ParamValue)>,
-    validator: V,
-) -> Result<(NodeOptions, mpsc::Receiver<(String, ParamValue)>), ParamBridgeError>
-where
-    V: Fn(&str, &ParamValue) -> Result<(), String> + Send + Sync + 'static,
-{
-    let (tx, rx) = mpsc::channel();
-    let opts = node_options_with_params(decls, validator, move |n, v| {
-        // The receiver may be gone during shutdown; nothing to do then.
-        let _ = tx.send((n.to_owned(), v.clone()));
-    })?;
-    Ok((opts, rx))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -163,17 +60,5 @@ mod tests {
         }
         assert!(from_ros_value(&ParameterValue::NotSet).is_err());
         assert!(from_ros_value(&ParameterValue::ByteArray(vec![1])).is_err());
-    }
-
-    #[test]
-    fn duplicates_are_refused() {
-        let d = vec![
-            ("a".to_string(), ParamValue::Bool(true)),
-            ("a".to_string(), ParamValue::Bool(false)),
-        ];
-        let e = node_options_with_params(d, |_, _| Ok(()), |_, _| {})
-            .err()
-            .unwrap();
-        assert_eq!(e, ParamBridgeError::Duplicate("a".into()));
     }
 }

@@ -1,42 +1,73 @@
-//! Parameters of a ros2-client node, declared through `fjr_ros::params_bridge`, driven from rclpy
-//! through the standard services (what `ros2 param set/get/list/describe` do).
+//! fjr's own parameter services (`fjr_ros::param_server`, no ros2-client spinner) driven from rclpy
+//! through the standard services, as `ros2 param set/get/list/describe` do, with the accepted changes
+//! arriving on `/parameter_events` and at the node.
 
-use std::{path::PathBuf, process::Command, time::Duration};
+use std::{path::PathBuf, process::Command};
 
-use fjr_core::params::ParamValue;
+use fjr_core::params::{DefaultValue, ParamError, ParamSet, ParamSpec, ParamType, Rule};
 use fjr_ros::{
-    context::create_context_in_domain, isolation::isolate_or_reexec, names::NodeIdentity,
-    params_bridge::node_options_with_param_channel, ros_args::RosArgs,
+    context::create_context_in_domain,
+    isolation::isolate_or_reexec,
+    names::NodeIdentity,
+    param_server::{node_options, ParamServer, ParamStore},
+    ros_args::RosArgs,
 };
 use serde_json::{json, Value};
 
 const DOMAIN: u16 = 46;
 
-fn validator(name: &str, v: &ParamValue) -> Result<(), String> {
-    match (name, v) {
-        ("gain", ParamValue::Double(g)) if *g > 0.0 && g.is_finite() => Ok(()),
-        ("gain", v) => Err(format!("parameter 'gain' = {v:?}: must be finite and > 0")),
-        ("robot.joints", ParamValue::Integer(2)) => Ok(()),
-        ("robot.joints", _) => Err("parameter 'robot.joints' is read-only".into()),
-        _ => Ok(()),
-    }
+static SPECS: &[ParamSpec] = &[
+    ParamSpec {
+        name: "gain",
+        ty: ParamType::Double,
+        default: DefaultValue::Double(1.0),
+        rule: Rule::Positive,
+        unit: "N·m",
+        runtime: true,
+        doc: "A gain.",
+    },
+    ParamSpec {
+        name: "mode",
+        ty: ParamType::String,
+        default: DefaultValue::Str("motor_pd"),
+        rule: Rule::OneOf(&["motor_pd", "unified"]),
+        unit: "",
+        runtime: true,
+        doc: "The law.",
+    },
+    ParamSpec {
+        name: "robot.joints",
+        ty: ParamType::Integer,
+        default: DefaultValue::Integer(2),
+        rule: Rule::AtLeast(1),
+        unit: "",
+        runtime: false,
+        doc: "Number of joints.",
+    },
+];
+
+fn check(_: &ParamSet) -> Result<(), ParamError> {
+    Ok(())
+}
+
+fn python() -> PathBuf {
+    let p = std::env::var_os("FJR_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/python"));
+    assert!(
+        p.exists(),
+        "rclpy python not found at {} (set FJR_PYTHON)",
+        p.display()
+    );
+    p
 }
 
 #[test]
-fn rclpy_sets_gets_and_is_refused_with_reasons() {
-    if !isolate_or_reexec("rclpy_sets_gets_and_is_refused_with_reasons") {
+fn rclpy_sets_gets_describes_and_is_refused_with_reasons() {
+    if !isolate_or_reexec("rclpy_sets_gets_describes_and_is_refused_with_reasons") {
         return;
     }
-    let python = PathBuf::from(
-        std::env::var("FJR_PYTHON").unwrap_or_else(|_| "/work/.venv/bin/python".into()),
-    );
-    assert!(
-        python.exists(),
-        "rclpy python not found at {} (set FJR_PYTHON)",
-        python.display()
-    );
     let probe = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/rclpy_params_probe.py");
-
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -45,28 +76,17 @@ fn rclpy_sets_gets_and_is_refused_with_reasons() {
     let ctx = create_context_in_domain(DOMAIN).unwrap();
     let args = RosArgs::parse(["t", "--ros-args", "-r", "__ns:=/fjr_params"]).unwrap();
     let id = NodeIdentity::from_args(&args, "param_node", "/").unwrap();
-    let decls = vec![
-        ("gain".to_string(), ParamValue::Double(1.0)),
-        ("robot.joints".to_string(), ParamValue::Integer(2)),
-        ("mode".to_string(), ParamValue::String("motor_pd".into())),
-    ];
-    let (opts, rx) = node_options_with_param_channel(decls, validator).unwrap();
+    let (store, live, changes) =
+        ParamStore::new(ParamSet::defaults(SPECS), check, id.fully_qualified_name());
     let mut node = ctx
-        .new_node(id.node_name().unwrap(), opts.enable_rosout(false))
+        .new_node(id.node_name().unwrap(), node_options().enable_rosout(false))
         .unwrap();
-    // The set action ran once per declared parameter at creation (name order).
-    let initial: Vec<_> = rx.try_iter().collect();
-    assert_eq!(
-        initial,
-        vec![
-            ("gain".to_string(), ParamValue::Double(1.0)),
-            ("mode".to_string(), ParamValue::String("motor_pd".into())),
-            ("robot.joints".to_string(), ParamValue::Integer(2)),
-        ]
-    );
-    rt.spawn(node.spinner().unwrap().spin());
+    let serving = {
+        let _guard = rt.enter();
+        ParamServer::new(&mut node, store).unwrap().spawn()
+    };
 
-    let out = Command::new(&python)
+    let out = Command::new(python())
         .arg(&probe)
         .env("ROS_DOMAIN_ID", DOMAIN.to_string())
         .output()
@@ -80,43 +100,75 @@ fn rclpy_sets_gets_and_is_refused_with_reasons() {
     let r: Value = serde_json::from_slice(&out.stdout).unwrap();
     eprintln!("{}", serde_json::to_string_pretty(&r).unwrap());
 
-    assert_eq!(r["set_ok"], json!({"successful": true, "reason": ""}));
+    let ok = json!({"successful": true, "reason": ""});
+    assert_eq!(r["set_ok"], ok);
     assert_eq!(
         r["set_bad_value"],
-        json!({"successful": false, "reason": "parameter 'gain' = Double(-1.0): must be finite and > 0"})
-    );
-    assert_eq!(r["set_wrong_type"]["successful"], json!(false));
-    assert_eq!(
-        r["set_wrong_type"]["reason"],
-        json!("Cannot change type of parameter 'gain' from Double to Integer.")
+        json!({"successful": false, "reason": "parameter 'gain' = -1.0: must be finite and > 0"})
     );
     assert_eq!(
-        r["set_undeclared"],
-        json!({"successful": false, "reason": "Setting undeclared parameter 'nope' is not allowed."})
+        r["set_wrong_type"],
+        json!({"successful": false, "reason": "parameter 'gain' = \"high\": expected double, got string (at runtime the type must match, as in rclcpp: write 10.0, not 10)"})
     );
-    assert_eq!(
-        r["set_read_only"],
-        json!({"successful": false, "reason": "parameter 'robot.joints' is read-only"})
+    assert_eq!(r["set_undeclared"]["successful"], json!(false));
+    assert!(
+        r["set_undeclared"]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("unknown parameter 'nope'"),
+        "{}",
+        r["set_undeclared"]
     );
-    assert_eq!(r["get"][0]["double"], json!(2.5));
+    let ro = r["set_read_only"]["reason"].as_str().unwrap();
+    assert!(ro.contains("'robot.joints' is read-only"), "{ro}");
+    assert_eq!(r["set_read_only_unchanged"], ok);
+    // One refused parameter refuses its whole request, with reasons for each.
+    assert_eq!(r["set_mixed"][0]["successful"], json!(false));
+    assert!(r["set_mixed"][0]["reason"]
+        .as_str()
+        .unwrap()
+        .contains("all or nothing"));
+    assert!(r["set_mixed"][1]["reason"]
+        .as_str()
+        .unwrap()
+        .contains("must be one of motor_pd, unified"));
+    assert_eq!(r["set_atomically_mixed"]["successful"], json!(false));
+    let why = r["set_atomically_mixed"]["reason"].as_str().unwrap();
+    assert!(why.contains("'robot.joints' is read-only"), "{why}");
+    assert_eq!(r["set_atomically_ok"], ok);
+    assert_eq!(r["get"][0]["double"], json!(3.0));
     assert_eq!(r["get"][1]["integer"], json!(2));
-    assert_eq!(r["get"][2]["string"], json!("motor_pd"));
+    assert_eq!(r["get"][2]["string"], json!("unified"));
     assert_eq!(
-        r["list"],
-        json!(["gain", "mode", "robot.joints", "use_sim_time"])
+        r["get"][3]["type"],
+        json!(0),
+        "an undeclared name is NOT_SET"
     );
-    // ros2-client cannot carry descriptors: this is what `ros2 param describe` shows.
+    assert_eq!(r["list"], json!(["gain", "mode", "robot.joints"]));
+    // The descriptors carry the declaration: what `ros2 param describe` shows.
+    let gain = &r["describe"][0];
+    assert_eq!(gain["description"], json!("A gain. Unit: N·m."));
+    assert_eq!(gain["read_only"], json!(false));
+    assert_eq!(gain["type"], json!(3));
     assert_eq!(
-        r["describe_gain"]["description"],
-        json!("(description missing, not implemented)")
+        gain["additional_constraints"],
+        json!("must be finite and > 0")
     );
-    assert_eq!(r["describe_gain"]["read_only"], json!(false));
+    assert_eq!(gain["floating_point_range"][0][0], json!(5e-324));
+    let joints = &r["describe"][1];
+    assert_eq!(joints["read_only"], json!(true));
+    assert_eq!(joints["integer_range"], json!([[1, i64::MAX, 1]]));
+    // Exactly the accepted changes were announced, one event per request, and reached the node.
+    assert_eq!(
+        r["events"],
+        json!([[["gain", 2.5]], [["gain", 3.0], ["mode", "unified"]]])
+    );
+    assert_eq!(
+        changes.try_iter().collect::<Vec<_>>(),
+        ["gain", "gain", "mode"]
+    );
+    assert_eq!(live.snapshot().f64("gain"), 3.0);
 
-    // Only the accepted value reached the node.
-    std::thread::sleep(Duration::from_millis(50));
-    let later: Vec<_> = rx.try_iter().collect();
-    assert_eq!(later, vec![("gain".to_string(), ParamValue::Double(2.5))]);
-    node.stop_spinner();
-    drop(node);
-    rt.shutdown_timeout(Duration::from_secs(1));
+    rt.block_on(fjr_ros::shutdown_node(node, serving));
+    rt.shutdown_timeout(std::time::Duration::from_secs(1));
 }

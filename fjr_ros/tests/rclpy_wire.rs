@@ -7,7 +7,7 @@
 //! rclpy publishes a WrenchStamped and a JointState (NaN, ±∞, -0.0, subnormals, UTF-8) that we
 //! must decode bit-exactly.
 //!
-//! Needs the rclpy venv: `FJR_PYTHON` (default `/work/.venv/bin/python`). Missing = failure.
+//! Needs the rclpy venv: `FJR_PYTHON` (default: the repository's `.venv/bin/python`, which `scripts/test-all` creates). Missing = failure.
 
 mod common;
 
@@ -35,9 +35,9 @@ use serde_json::Value;
 const DOMAIN: u16 = 47;
 
 fn python() -> PathBuf {
-    let p = PathBuf::from(
-        std::env::var("FJR_PYTHON").unwrap_or_else(|_| "/work/.venv/bin/python".into()),
-    );
+    let p = std::env::var_os("FJR_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/python"));
     assert!(
         p.exists(),
         "rclpy python not found at {} (set FJR_PYTHON to a python with ROS 2 Jazzy rclpy)",

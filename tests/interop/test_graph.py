@@ -88,19 +88,17 @@ def test_graph(launch, ros, ns, clock_mode):
                          if topic in subs})
         assert endpoints(n.get_subscriptions_info_by_topic, topic) == expect, topic
 
-    # /clock. Known ros2-client defect (pinned): each node's spinner adds a /clock *subscription* typed
-    # builtin_interfaces/msg/Time (ros2-client's own sim-time reader), not attributed to any node in
-    # the ROS graph, and best-effort. If this assertion starts failing because the quirk is gone, update it.
-    clock_subs = n.get_subscriptions_info_by_topic("/clock")
-    assert sorted((i.node_name, i.topic_type) for i in clock_subs) == [
-        ("_NODE_NAME_UNKNOWN_", "builtin_interfaces/msg/Time")] * 2
+    # /clock: only where fjr publishes it (lockstep), only as rosgraph_msgs/msg/Clock, and no
+    # subscription at all (ros2-client's spinner used to add one typed builtin_interfaces/msg/Time;
+    # fjr runs no spinner, see fjr_ros::param_server).
+    assert n.get_subscriptions_info_by_topic("/clock") == []
     clock_pubs = endpoints(n.get_publishers_info_by_topic, "/clock")
     if clock_mode == "lockstep":
         assert clock_pubs == [("fjr_plant_node", ns, CLOCK)]
-        assert sorted(topics["/clock"]) == ["builtin_interfaces/msg/Time", CLOCK]
+        assert topics["/clock"] == [CLOCK]
     else:
         assert clock_pubs == []
-        assert topics["/clock"] == ["builtin_interfaces/msg/Time"]
+        assert "/clock" not in topics
 
     # Parameter services, under the node's namespace.
     for node in ("fjr_plant_node", "fjr_controller_node"):
