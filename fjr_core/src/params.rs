@@ -279,7 +279,9 @@ pub enum ParamError {
     #[error("unknown parameter '{name}'{hint}")]
     Unknown { name: String, hint: String },
     /// A structural parameter changed at runtime.
-    #[error("parameter '{name}' is read-only (it cannot be changed while the node runs): {reason}")]
+    #[error(
+        "parameter '{name}' is read-only (it cannot be changed while the node runs): {reason}"
+    )]
     ReadOnly { name: String, reason: String },
     /// The params file itself is malformed.
     #[error("{file}: {message}")]

@@ -33,6 +33,8 @@ const LEVELS: [&str; 6] = ["trace", "debug", "info", "warn", "error", "off"];
 
 fn bare_level(s: &str) -> Option<String> {
     let l = s.trim().to_ascii_lowercase();
+    // ROS's FATAL has no Rust counterpart: the most severe Rust level, error, is the closest.
+    let l = if l == "fatal" { "error".to_string() } else { l };
     LEVELS.contains(&l.as_str()).then_some(l)
 }
 
@@ -51,8 +53,8 @@ fn filter_spec(ros_log_levels: &[String], rust_log: Option<&str>) -> String {
     let level = from_ros
         .or_else(|| rust_log.and_then(bare_level))
         .unwrap_or_else(|| "info".into());
-    // discovery_db: the spinner's built-in /clock reader (builtin_interfaces/Time) clashes with the real
-    // rosgraph_msgs/Clock type on every discovery update; dds::pubsub: teardown-order noise at exit.
+    // discovery_db: warns on every discovery update where another program's endpoint names a topic
+    // with another type (as ros2-client's spinner did on /clock); dds::pubsub: teardown-order noise.
     format!(
         "{level},rustdds=error,rustdds::discovery::discovery_db=off,rustdds::dds::pubsub=off,ros2_client=error,mio=error"
     )
@@ -95,5 +97,7 @@ mod tests {
         assert!(f.starts_with("warn,rustdds=error,"), "{f}");
         let f = filter_spec(&["fjr_plant_node:=debug".into()], None);
         assert!(f.starts_with("debug,"), "{f}");
+        let f = filter_spec(&["FATAL".into()], None);
+        assert!(f.starts_with("error,"), "{f}");
     }
 }

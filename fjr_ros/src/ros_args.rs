@@ -16,8 +16,10 @@
 //! - `-r FROM:=TO`, `--remap FROM:=TO`, including `__node:=NAME` (alias `__name`) and `__ns:=/NS`,
 //!   each optionally prefixed by a node name (`fjr_plant_node:__ns:=/x`, `fjr_plant_node:a:=b`)
 //!   so that the rule only applies to that node.
-//! - accepted and recorded, but not acted on: `--log-level [LOGGER:=]LEVEL`, `--log-config-file F`,
-//!   `--log-file-name N`, `-e/--enclave E`, `--{enable,disable}-{rosout,stdout,external-lib}-logs`.
+//! - `--log-level [LOGGER:=]LEVEL`: the log level of the node's output (`debug`, `info`, `warn`,
+//!   `error`, `fatal` = error; see [`crate::logging`]; a logger name is accepted and ignored).
+//! - accepted and recorded, but not acted on: `--log-config-file F`, `--log-file-name N`,
+//!   `-e/--enclave E`, `--{enable,disable}-{rosout,stdout,external-lib}-logs`.
 //!
 //! Anything else starting with `-` inside a ROS block is an error, as in rcl.
 

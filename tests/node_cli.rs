@@ -1,11 +1,12 @@
 //! The node binaries refuse bad command lines and parameters with a clear message and exit code 2,
-//! before any DDS traffic (so these tests need no network namespace).
+//! before any DDS traffic (so these tests need no network namespace). The binaries are targets of the
+//! root package (`src/bin/`), where colcon installs them from; their code is in the node crates.
 
 use std::path::PathBuf;
 use std::process::Command;
 
 fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
 fn plant(args: &[&str]) -> (Option<i32>, String) {
