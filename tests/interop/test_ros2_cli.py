@@ -533,8 +533,6 @@ def check_joint_state(m, what):
 
 def test_echo_once_every_topic_and_late_latched_mode(launch, ros, ros2):
     plant, ctrl = launch_pair(launch)
-    modes = []
-    mode_sub = ros.node.create_subscription(String, "/fjr/controller/mode", lambda m: modes.append(m.data), LATCHED)
     once = ["topic", "echo", "--once", "--timeout", "20"]
     js, ms, wr, st, dg = ros2.run_many(once + ["/joint_states"], once + ["/motor_states"], once + ["/fjr/wrench"],
                                        once + ["/fjr/controller/state"], once + ["/diagnostics"])
@@ -569,17 +567,21 @@ def test_echo_once_every_topic_and_late_latched_mode(launch, ros, ros2):
         assert ord(status["level"]) in (0, 1, 2, 3), dg
         assert status["values"] and all(v["key"] for v in status["values"]), dg
 
-    # The latched mode: once the mode has been published (our rclpy reader has it), a LATE echo still
-    # gets it, with QoS adapted to the publisher and with transient_local + reliable spelled out.
-    ros.wait_for(lambda: modes, DISCOVERY, lambda: "the latched mode on fjr/controller/mode in a transient-local "
-                 f"rclpy reader created at start ({mode_sub.get_publisher_count()} publisher(s) matched)",
-                 procs=[plant, ctrl])
-    assert modes == ["vibration_suppression"], modes
+    # The latched mode: once the mode has been published (the controller logs each publication, on
+    # change only), a LATE echo still gets it, with QoS adapted to the publisher and with
+    # transient_local + reliable spelled out. (Not read by the `ros` node: an rclpy participant that
+    # exists before the nodes start sometimes never matches their transient-local writers under load;
+    # README, known limits.)
+    def mode_lines():
+        return [l for l in ctrl.stderr().splitlines() if "mode -> " in l]
+
+    ros.wait_for(lambda: mode_lines(), DISCOVERY, "the controller publishing its first mode", procs=[plant, ctrl])
+    before = mode_lines()
+    assert len(before) == 1 and "mode -> vibration_suppression" in before[0], before
     late_plain, late_qos = ros2.run_many(
         once + ["/fjr/controller/mode"],
         once + ["--qos-durability", "transient_local", "--qos-reliability", "reliable", "/fjr/controller/mode"])
-    ros.spin_for(0.05)
-    assert modes == ["vibration_suppression"], f"the mode was republished meanwhile: {modes}"
+    assert mode_lines() == before, f"the mode was republished meanwhile: {mode_lines()}"
     for r in (late_plain, late_qos):
         assert echo_msg(r) == {"data": "vibration_suppression"}, r
 

@@ -24,8 +24,7 @@ import time
 from pathlib import Path
 
 import pytest
-from rclpy.parameter import parameter_value_to_python
-from rclpy.parameter_client import AsyncParameterClient
+import yaml
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -280,12 +279,27 @@ def wait_for_loop(ros, env, ns, procs, keep=False):
     return js
 
 
-def get_params(ros, node, names, timeout=30.0):
-    """The parameters' values from an rclpy parameter client."""
-    client = AsyncParameterClient(ros.node, node)
-    ros.wait_for(lambda: client.services_are_ready(), timeout, f"parameter services of {node}")
-    response = ros.spin_until_future(client.get_parameters(names), timeout, f"get_parameters on {node}")
-    return {n: parameter_value_to_python(v) for n, v in zip(names, response.values)}
+def get_params(env, node, names, deadline=45.0):
+    """The parameters' values from `ros2 param dump` (a new participant: see the README's known limits on
+    rclpy participants that exist before the nodes start; a discovery miss is retried until the deadline)."""
+    end = time.monotonic() + deadline
+    while True:
+        r = run(f"ros2 param dump --no-daemon {node}", env=env)
+        if r.returncode == 0:
+            dumped = yaml.safe_load(r.stdout)
+            values = next(iter(dumped.values()))["ros__parameters"]
+            flat = {}
+
+            def walk(prefix, d):
+                for k, v in d.items():
+                    if isinstance(v, dict):
+                        walk(f"{prefix}{k}.", v)
+                    else:
+                        flat[prefix + k] = v
+            walk("", values)
+            return {n: flat[n] for n in names}
+        if time.monotonic() > end:
+            pytest.fail(f"ros2 param dump {node}: exit {r.returncode}\n{r.stdout}\n{r.stderr}", pytrace=False)
 
 
 def stop_launch(launch, ctrl_c, summaries=True):
@@ -442,9 +456,9 @@ def test_launch_frontends_namespace_lockstep_and_overlay(sessions, ros, ros_env,
     for node in ("/robot1/fjr_plant_node", "/robot1/fjr_controller_node"):
         assert param_get(node, "clock_mode", ros_env) == "String value is: lockstep"
     # the overlay (no_s.yaml) was applied after params_file (paper.yaml, whose push it removes)
-    plant = get_params(ros, "/robot1/fjr_plant_node", ["force_events.start", "model.link_mass", "use_sim_time"])
+    plant = get_params(ros_env, "/robot1/fjr_plant_node", ["force_events.start", "model.link_mass", "use_sim_time"])
     assert plant == {"force_events.start": [], "model.link_mass": [2.0, 2.0], "use_sim_time": False}, plant
-    ctrl = get_params(ros, "/robot1/fjr_controller_node", ["law", "use_sim_time"])
+    ctrl = get_params(ros_env, "/robot1/fjr_controller_node", ["law", "use_sim_time"])
     assert ctrl == {"law": "unified_no_s", "use_sim_time": False}, ctrl
     stop_launch(launch, ctrl_c=True)
 
@@ -454,7 +468,7 @@ def test_launch_log_level_warn_hides_info_and_no_overlay_is_no_file(sessions, ro
     launch = sessions("launch", f"ros2 launch fjr {variant} log_level:=warn")
     wait_for_loop(ros, ros_env, "/", [launch])
     # params_file alone (the empty overlay adds no file): paper.yaml's push is scheduled
-    assert get_params(ros, "/fjr_plant_node", ["force_events.start"]) == {"force_events.start": [7.0]}
+    assert get_params(ros_env, "/fjr_plant_node", ["force_events.start"]) == {"force_events.start": [7.0]}
     out = stop_launch(launch, ctrl_c=False, summaries=False)
     lines = node_lines(out)
     assert not [l for l in lines if l[1].startswith("[INFO]")], launch.report()
