@@ -53,10 +53,12 @@ pub const NODE_NAME: &str = "fjr_recorder";
 /// options 0), as in every serialized ROS 2 message.
 pub const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
 
-/// Reader-side history depth of the stream subscriptions. A lockstep run publishes several
+/// Reader-side history depth of the stream subscriptions. A lockstep run publishes about seven
 /// thousand samples per second per topic; with rosbag2's depth 10, a moment in which the recorder
-/// is not scheduled (2 cores, three busy processes) overwrote unread samples.
-pub const READER_DEPTH: usize = 1000;
+/// is not scheduled (2 cores, three busy processes) overwrote unread samples, and with 1000
+/// (0.14 s of lockstep) a CI-like full test run still lost 67 of 7797 joint_states once. 10000
+/// holds about 1.4 s: at most some 30 MB over all topics.
+pub const READER_DEPTH: usize = 10_000;
 
 /// A line of 80 `=`, the separator rosbag2 puts between a type and each of its dependencies.
 const SEP: &str =
