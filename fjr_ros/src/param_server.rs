@@ -142,26 +142,18 @@ pub struct SetOutcome {
     pub results: Vec<raw::SetParametersResult>,
     /// The `ParameterEvent` to publish (`None` when nothing changed or the request was refused).
     pub event: Option<raw::ParameterEvent>,
+    /// Index of the first result refused for a reason of its own (not for its request's sake).
+    first_refusal: Option<usize>,
 }
 
 impl SetOutcome {
     /// One result for the whole request (`set_parameters_atomically`): the first refusal's own
     /// reason.
     pub fn combined(&self) -> raw::SetParametersResult {
-        let mut failed = self.results.iter().filter(|r| !r.successful);
-        let first = failed.clone().next();
-        match failed
-            .find(|r| !r.reason.starts_with(NOT_APPLIED))
-            .or(first)
-        {
-            Some(r) => r.clone(),
-            None => ok(),
-        }
+        self.first_refusal
+            .map_or_else(ok, |i| self.results[i].clone())
     }
 }
-
-/// The start of the reason given to the accepted parameters of a refused request.
-const NOT_APPLIED: &str = "not applied: fjr applies a request all or nothing";
 
 fn ok() -> raw::SetParametersResult {
     raw::SetParametersResult {
@@ -355,7 +347,7 @@ impl ParamStore {
             .collect();
         if !refused_names.is_empty() {
             let why = format!(
-                "{NOT_APPLIED}, and {} in the same request was refused",
+                "not applied: fjr applies a request all or nothing, and {} in the same request was refused",
                 refused_names
                     .iter()
                     .map(|n| format!("'{n}'"))
@@ -363,6 +355,7 @@ impl ParamStore {
                     .join(", ")
             );
             return SetOutcome {
+                first_refusal: results.iter().position(Result::is_err),
                 results: results
                     .into_iter()
                     .map(|r| match r {
@@ -395,6 +388,7 @@ impl ParamStore {
         SetOutcome {
             results: results.into_iter().map(|_| ok()).collect(),
             event,
+            first_refusal: None,
         }
     }
 }
@@ -405,18 +399,16 @@ fn no_check(_: &ParamSet) -> Result<(), ParamError> {
     Ok(())
 }
 
-type Srv<Req, Resp> = Server<Req, Resp>;
-
 /// The six parameter services and the `/parameter_events` publisher of one node, created on the
 /// node and then served by a task ([`ParamServer::spawn`]).
 pub struct ParamServer {
     store: ParamStore,
-    get: Srv<GetParametersRequest, GetParametersResponse>,
-    get_types: Srv<GetParameterTypesRequest, GetParameterTypesResponse>,
-    set: Srv<SetParametersRequest, SetParametersResponse>,
-    set_atomically: Srv<SetParametersRequest, SetParametersAtomicallyResponse>,
-    list: Srv<ListParametersRequest, ListParametersResponse>,
-    describe: Srv<DescribeParametersRequest, DescribeParametersResponse>,
+    get: Server<GetParametersRequest, GetParametersResponse>,
+    get_types: Server<GetParameterTypesRequest, GetParameterTypesResponse>,
+    set: Server<SetParametersRequest, SetParametersResponse>,
+    set_atomically: Server<SetParametersRequest, SetParametersAtomicallyResponse>,
+    list: Server<ListParametersRequest, ListParametersResponse>,
+    describe: Server<DescribeParametersRequest, DescribeParametersResponse>,
     events: Publisher<raw::ParameterEvent>,
 }
 
@@ -436,7 +428,7 @@ impl ParamServer {
             fqn: &str,
             service: &str,
             ty: &str,
-        ) -> Result<Srv<Req, Resp>, ros2_client::CreateError>
+        ) -> Result<Server<Req, Resp>, ros2_client::CreateError>
         where
             Req: ros2_client::Message + Clone + 'static,
             Resp: ros2_client::Message + 'static,
@@ -507,80 +499,66 @@ impl ParamServer {
         let mut list = self.list.receive_request_stream();
         let mut describe = self.describe.receive_request_stream();
         let mut stopped = stopped.fuse();
-        let fqn = self.store.node_fqn.clone();
-        let warn = |what: &str, e: &dyn std::fmt::Debug| log::warn!("{fqn}: {what}: {e:?}");
+        let fqn = self.store.node_fqn.as_str();
         loop {
             // Each arm answers in place: requests are rare and answers quick.
             futures::select! {
                 _ = stopped => break,
-                r = get.select_next_some() => match r {
-                    Ok((id, req)) => {
-                        let values = self.store.get(&req.names);
-                        if let Err(e) = self.get.async_send_response(id, GetParametersResponse { values }).await {
-                            warn("get_parameters response", &e);
+                r = get.select_next_some() => respond(fqn, "get_parameters", &self.get, r, |req| {
+                    GetParametersResponse { values: self.store.get(&req.names) }
+                }).await,
+                r = get_types.select_next_some() => respond(fqn, "get_parameter_types", &self.get_types, r, |req| {
+                    GetParameterTypesResponse { values: self.store.types(&req.names) }
+                }).await,
+                r = set.select_next_some() => respond(fqn, "set_parameters", &self.set, r, |req| {
+                    let SetOutcome { results, event, .. } = self.store.set(&req.parameter, now());
+                    for (p, r) in req.parameter.iter().zip(&results) {
+                        if !r.successful {
+                            log::warn!("{fqn}: refused to set '{}': {}", p.name, r.reason);
                         }
                     }
-                    Err(e) => warn("get_parameters request", &e),
-                },
-                r = get_types.select_next_some() => match r {
-                    Ok((id, req)) => {
-                        let values = self.store.types(&req.names);
-                        if let Err(e) = self.get_types.async_send_response(id, GetParameterTypesResponse { values }).await {
-                            warn("get_parameter_types response", &e);
-                        }
+                    self.publish(event);
+                    SetParametersResponse { results }
+                }).await,
+                r = set_atomically.select_next_some() => respond(fqn, "set_parameters_atomically", &self.set_atomically, r, |req| {
+                    let out = self.store.set(&req.parameter, now());
+                    let result = out.combined();
+                    if !result.successful {
+                        log::warn!("{fqn}: refused an atomic parameter set: {}", result.reason);
                     }
-                    Err(e) => warn("get_parameter_types request", &e),
-                },
-                r = set.select_next_some() => match r {
-                    Ok((id, req)) => {
-                        let out = self.store.set(&req.parameter, now());
-                        for (p, r) in req.parameter.iter().zip(&out.results) {
-                            if !r.successful {
-                                log::warn!("{fqn}: refused to set '{}': {}", p.name, r.reason);
-                            }
-                        }
-                        let results = out.results.clone();
-                        self.publish(out.event);
-                        if let Err(e) = self.set.async_send_response(id, SetParametersResponse { results }).await {
-                            warn("set_parameters response", &e);
-                        }
-                    }
-                    Err(e) => warn("set_parameters request", &e),
-                },
-                r = set_atomically.select_next_some() => match r {
-                    Ok((id, req)) => {
-                        let out = self.store.set(&req.parameter, now());
-                        let result = out.combined();
-                        if !result.successful {
-                            log::warn!("{fqn}: refused an atomic parameter set: {}", result.reason);
-                        }
-                        self.publish(out.event);
-                        if let Err(e) = self.set_atomically.async_send_response(id, SetParametersAtomicallyResponse { result }).await {
-                            warn("set_parameters_atomically response", &e);
-                        }
-                    }
-                    Err(e) => warn("set_parameters_atomically request", &e),
-                },
-                r = list.select_next_some() => match r {
-                    Ok((id, req)) => {
-                        let result = self.store.list(&req.prefixes, req.depth);
-                        if let Err(e) = self.list.async_send_response(id, ListParametersResponse { result }).await {
-                            warn("list_parameters response", &e);
-                        }
-                    }
-                    Err(e) => warn("list_parameters request", &e),
-                },
-                r = describe.select_next_some() => match r {
-                    Ok((id, req)) => {
-                        let values = self.store.describe(&req.names);
-                        if let Err(e) = self.describe.async_send_response(id, DescribeParametersResponse { values }).await {
-                            warn("describe_parameters response", &e);
-                        }
-                    }
-                    Err(e) => warn("describe_parameters request", &e),
-                },
+                    self.publish(out.event);
+                    SetParametersAtomicallyResponse { result }
+                }).await,
+                r = list.select_next_some() => respond(fqn, "list_parameters", &self.list, r, |req| {
+                    ListParametersResponse { result: self.store.list(&req.prefixes, req.depth) }
+                }).await,
+                r = describe.select_next_some() => respond(fqn, "describe_parameters", &self.describe, r, |req| {
+                    DescribeParametersResponse { values: self.store.describe(&req.names) }
+                }).await,
             }
         }
+    }
+}
+
+/// Answers one request of `service` on `server` with `answer(request)`; a request that could not
+/// be read and a response that could not be sent are logged.
+async fn respond<Req, Resp>(
+    fqn: &str,
+    service: &str,
+    server: &Server<Req, Resp>,
+    request: ros2_client::ReadResult<(ros2_client::RmwRequestId, Req)>,
+    answer: impl FnOnce(Req) -> Resp,
+) where
+    Req: ros2_client::Message + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    match request {
+        Ok((id, req)) => {
+            if let Err(e) = server.async_send_response(id, answer(req)).await {
+                log::warn!("{fqn}: {service} response: {e:?}");
+            }
+        }
+        Err(e) => log::warn!("{fqn}: {service} request: {e:?}"),
     }
 }
 
