@@ -3,7 +3,7 @@
 //! answer again, so a resend never advances the controller twice), stale-state detection, mode
 //! changes, runtime retuning.
 
-use fjr_core::config::controller_config;
+use fjr_core::config::ControllerSettings;
 use fjr_core::controller::{Controller, Measurement, Mode, Output};
 use fjr_core::nalgebra::Vector2;
 use fjr_core::params::{ParamError, ParamSet};
@@ -69,11 +69,11 @@ pub struct Counters {
 #[derive(Debug, Clone)]
 pub struct ControllerLogic {
     ctrl: Controller,
+    settings: ControllerSettings,
     pending: BTreeMap<Stamp, Partial>,
     last: Option<Answer>,
     last_input_at: Option<f64>,
     stale: bool,
-    state_timeout: f64,
     mode: Option<Mode>,
     counters: Counters,
 }
@@ -81,23 +81,38 @@ pub struct ControllerLogic {
 impl ControllerLogic {
     /// Builds the logic from the node's parameters.
     pub fn new(p: &ParamSet) -> Result<Self, ParamError> {
-        Ok(Self {
-            ctrl: Controller::new(controller_config(p)?),
+        ControllerSettings::from_params(p).map(Self::from_settings)
+    }
+
+    /// Builds the logic from the node's typed settings.
+    pub fn from_settings(s: ControllerSettings) -> Self {
+        Self {
+            ctrl: Controller::new(s.controller.clone()),
+            settings: s,
             pending: BTreeMap::new(),
             last: None,
             last_input_at: None,
             stale: false,
-            state_timeout: p.f64("state_timeout"),
             mode: None,
             counters: Counters::default(),
-        })
+        }
     }
 
     /// Applies retuned parameters (already validated) without resetting the controller's state.
     pub fn retune(&mut self, p: &ParamSet) -> Result<(), ParamError> {
-        self.ctrl.reconfigure(controller_config(p)?);
-        self.state_timeout = p.f64("state_timeout");
+        self.retune_settings(ControllerSettings::from_params(p)?);
         Ok(())
+    }
+
+    /// Applies retuned typed settings without resetting the controller's state.
+    pub fn retune_settings(&mut self, s: ControllerSettings) {
+        self.ctrl.reconfigure(s.controller.clone());
+        self.settings = s;
+    }
+
+    /// The settings in force.
+    pub fn settings(&self) -> &ControllerSettings {
+        &self.settings
     }
 
     /// The controller.
@@ -118,6 +133,11 @@ impl ControllerLogic {
     /// True while the state stream is stale (no commands are sent).
     pub fn is_stale(&self) -> bool {
         self.stale
+    }
+
+    /// How long without states before they are stale \[s\].
+    pub fn state_timeout(&self) -> f64 {
+        self.settings.state_timeout
     }
 
     /// Counts a rejected message.
@@ -198,7 +218,9 @@ impl ControllerLogic {
     /// Checks for a stale state stream at `now`; returns true when it just became stale.
     pub fn check_stale(&mut self, now: f64) -> bool {
         match self.last_input_at {
-            Some(at) if !self.stale && self.last.is_some() && now - at > self.state_timeout => {
+            Some(at)
+                if !self.stale && self.last.is_some() && now - at > self.settings.state_timeout =>
+            {
                 self.stale = true;
                 self.counters.stale_events += 1;
                 true
@@ -212,6 +234,7 @@ impl ControllerLogic {
 mod tests {
     use super::*;
     use fjr_core::config::CONTROLLER_PARAMS;
+    use fjr_core::params::ParamValue;
 
     fn parts(l: &mut ControllerLogic, stamp: Stamp, f: Vector2<f64>, now: f64) -> Option<Answer> {
         let z = Vector2::zeros();
@@ -220,6 +243,29 @@ mod tests {
             .input(stamp, Part::Link(Vector2::new(0.1, 0.0), z), now)
             .is_none());
         l.input(stamp, Part::Motor(Vector2::new(0.25, 0.03), z), now)
+    }
+
+    #[test]
+    fn settings_come_from_the_typed_parameters_and_retune_keeps_the_state() {
+        let mut p = ParamSet::defaults(CONTROLLER_PARAMS);
+        let mut l = ControllerLogic::new(&p).unwrap();
+        assert_eq!(l.state_timeout(), 0.1);
+        assert_eq!(l.settings().ros2_control, None);
+        assert_eq!(l.controller().config(), &l.settings().controller);
+        parts(&mut l, 0, Vector2::zeros(), 0.0).unwrap();
+        let st = *l.controller().state();
+        p.set("state_timeout", &ParamValue::Double(0.5)).unwrap();
+        p.set("gains.k_p", &ParamValue::DoubleArray(vec![12.0, 11.0]))
+            .unwrap();
+        l.retune(&p).unwrap();
+        assert_eq!(l.state_timeout(), 0.5);
+        assert_eq!(l.controller().config().gains.k_p, Vector2::new(12.0, 11.0));
+        assert_eq!(
+            *l.controller().state(),
+            st,
+            "retuning keeps estimates and observer"
+        );
+        assert!(!l.check_stale(0.3), "the new timeout is in force");
     }
 
     #[test]

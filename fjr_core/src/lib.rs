@@ -27,8 +27,11 @@
 //!
 //! ## Layout
 //! - [`model`]: the physics; [`integrator`]: RK4; [`plant`]: the simulated robot; [`force`]: Eq.(63).
-//! - [`controller`]: the unified law and the baselines; [`gains`]: Eqs.(46), (47), (57).
-//! - [`params`]: ROS 2 parameters and params files; [`config`]: the nodes' declarations and typed configs.
+//! - [`controller`]: the unified law (its terms evaluated by `&self`, its states advanced by
+//!   `&mut self`) and the baselines; [`gains`]: Eqs.(46), (47), (57).
+//! - [`params`]: ROS 2 parameters, params files and typed access (enums spelled once,
+//!   `declare_params!`); [`config`]: each node's one declaration, from which come its spec table,
+//!   its typed parameters and its settings ([`config::PlantSettings`], [`config::ControllerSettings`]).
 //! - [`sim`]: the offline closed loop; [`metrics`]: what a run is judged by.
 #![warn(missing_docs)]
 
@@ -39,7 +42,6 @@ pub mod gains;
 pub mod integrator;
 pub mod metrics;
 pub mod model;
-#[allow(missing_docs)]
 pub mod params;
 pub mod plant;
 pub mod sim;

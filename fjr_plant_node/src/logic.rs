@@ -5,7 +5,7 @@
 //! own scenario time is `k·dt`, counted from the first command (the brake release), so the scheduled
 //! force events happen at the same scenario times whatever the start order of the nodes.
 
-use fjr_core::config::plant_config;
+use fjr_core::config::{PlantRuntime, PlantSettings, SharedSettings, WatchdogAction};
 use fjr_core::force::ForceSchedule;
 use fjr_core::nalgebra::Vector2;
 use fjr_core::params::{ParamError, ParamSet};
@@ -34,16 +34,28 @@ pub struct Settings {
 }
 
 impl Settings {
-    /// From the node's parameters.
+    /// From the node's parameters, a set validated against `PLANT_PARAMS` (as the parameter
+    /// services hold it). Only per-parameter rules matter here, so any such set will do.
+    ///
+    /// # Panics
+    /// If `p` is not a set of the plant's declarations (another node's set: a programming error).
     pub fn from_params(p: &ParamSet) -> Self {
-        let safe_action = match p.str("watchdog.action") {
-            "damping" => SafeAction::Damping(p.vec2("watchdog.damping")),
-            "zero_torque" => SafeAction::ZeroTorque,
-            _ => SafeAction::Brake,
+        match PlantRuntime::from_params(p) {
+            Ok(r) => Self::from_runtime(&r),
+            Err(e) => panic!("plant settings from a set that is not the plant's: {e}"),
+        }
+    }
+
+    /// From the typed runtime values.
+    pub fn from_runtime(r: &PlantRuntime) -> Self {
+        let safe_action = match r.watchdog_action {
+            WatchdogAction::Brake => SafeAction::Brake,
+            WatchdogAction::Damping => SafeAction::Damping(r.watchdog_damping),
+            WatchdogAction::ZeroTorque => SafeAction::ZeroTorque,
         };
         Self {
-            wrench_cmd_timeout: p.f64("wrench_cmd_timeout"),
-            watchdog_timeout: p.f64("watchdog.timeout"),
+            wrench_cmd_timeout: r.wrench_cmd_timeout,
+            watchdog_timeout: r.watchdog_timeout,
             safe_action,
         }
     }
@@ -94,6 +106,7 @@ pub struct PlantLogic {
     plant: Plant,
     events: ForceSchedule,
     dt: f64,
+    shared: SharedSettings,
     settings: Settings,
     phase: Phase,
     k: u64,
@@ -115,25 +128,40 @@ pub struct Applied {
 impl PlantLogic {
     /// Builds the logic from the node's parameters.
     pub fn new(p: &ParamSet) -> Result<Self, ParamError> {
-        let (cfg, events) = plant_config(p)?;
-        let brake_theta = cfg.initial.theta;
-        Ok(Self {
-            plant: Plant::new(cfg),
-            events,
-            dt: 1.0 / p.f64("control_rate"),
-            settings: Settings::from_params(p),
+        PlantSettings::from_params(p).map(Self::from_settings)
+    }
+
+    /// Builds the logic from the node's typed settings.
+    pub fn from_settings(s: PlantSettings) -> Self {
+        let brake_theta = s.plant.initial.theta;
+        Self {
+            plant: Plant::new(s.plant),
+            events: s.events,
+            dt: s.shared.dt(),
+            shared: s.shared,
+            settings: Settings::from_runtime(&s.runtime),
             phase: Phase::WaitingForController,
             k: 0,
             brake_theta,
             command: None,
             wrench: None,
             counters: Counters::default(),
-        })
+        }
     }
 
     /// Applies retuned runtime settings.
     pub fn set_settings(&mut self, s: Settings) {
         self.settings = s;
+    }
+
+    /// The runtime settings in force.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// The parameters both nodes share, as the logic was built with them.
+    pub fn shared(&self) -> &SharedSettings {
+        &self.shared
     }
 
     /// Control period \[s\].
@@ -289,6 +317,36 @@ mod tests {
             p.set(n, &ParamValue::DoubleArray(vec![v])).unwrap();
         }
         PlantLogic::new(&p).unwrap()
+    }
+
+    #[test]
+    fn settings_come_from_the_typed_parameters() {
+        let mut p = ParamSet::defaults(PLANT_PARAMS);
+        let l = PlantLogic::new(&p).unwrap();
+        assert_eq!(l.settings().safe_action, SafeAction::Brake);
+        assert_eq!(l.settings().watchdog_timeout, 0.1);
+        assert_eq!(l.settings().wrench_cmd_timeout, 0.5);
+        assert_eq!(l.dt(), 1e-3);
+        assert_eq!(l.shared().clock_mode, fjr_core::config::ClockMode::Realtime);
+        p.set("watchdog.action", &ParamValue::String("damping".into()))
+            .unwrap();
+        p.set("watchdog.damping", &ParamValue::DoubleArray(vec![1.0, 2.0]))
+            .unwrap();
+        assert_eq!(
+            Settings::from_params(&p).safe_action,
+            SafeAction::Damping(Vector2::new(1.0, 2.0))
+        );
+        p.set("watchdog.action", &ParamValue::String("zero_torque".into()))
+            .unwrap();
+        assert_eq!(
+            Settings::from_params(&p).safe_action,
+            SafeAction::ZeroTorque
+        );
+        let s = PlantSettings::from_params(&p).unwrap();
+        assert_eq!(
+            *PlantLogic::from_settings(s).settings(),
+            Settings::from_params(&p)
+        );
     }
 
     #[test]

@@ -172,15 +172,9 @@ pub fn mode_from_code(c: f64) -> Option<Mode> {
     }
 }
 
-/// Mode from its topic string.
+/// Mode from its topic string ([`Mode::as_str`]'s spellings, the one list in `Mode`).
 pub fn mode_from_str(s: &str) -> Option<Mode> {
-    [
-        Mode::Compliance,
-        Mode::Transition,
-        Mode::VibrationSuppression,
-    ]
-    .into_iter()
-    .find(|m| m.as_str() == s)
+    Mode::parse(s)
 }
 
 /// The labels of `fjr/controller/state`, in order, with their lengths.
