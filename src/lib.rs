@@ -2,4 +2,5 @@
 //! and the integration tests). The offline simulator and the math live in `fjr_core`.
 
 pub mod launch;
+pub mod output;
 pub mod record;

@@ -1,5 +1,6 @@
 //! Both nodes in-process over real DDS, in lockstep, each test in its own loopback-only network
-//! namespace (re-executed under `unshare`, see `fjr_ros::isolation`) and its own ROS_DOMAIN_ID.
+//! namespace (re-executed under `unshare`) and its own ROS_DOMAIN_ID, both from
+//! `fjr_ros::isolated!()` (see `fjr_ros::isolation`).
 
 use fjr::launch::{launch, resolve, LaunchOptions, LaunchResult};
 use fjr_core::controller::Mode;
@@ -8,7 +9,6 @@ use fjr_core::sim;
 use fjr_msgs::convert::wrench_stamped;
 use fjr_msgs::{Clock, Time, WrenchStamped};
 use fjr_ros::context::{clock_qos, state_qos};
-use fjr_ros::isolation::isolate_or_reexec;
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::ros_args::RosArgs;
 use fjr_ros::topics;
@@ -65,10 +65,10 @@ fn run(o: &LaunchOptions) -> LaunchResult {
 
 #[test]
 fn lockstep_regulation_converges_to_q_d() {
-    if !isolate_or_reexec("lockstep_regulation_converges_to_q_d") {
+    let Some(iso) = fjr_ros::isolated!() else {
         return;
-    }
-    let r = run(&opts(&["regulation"], 6.0, 61));
+    };
+    let r = run(&opts(&["regulation"], 6.0, iso.domain));
     let missing: Vec<usize> = (0..=6000)
         .filter(|&k| !r.samples.iter().any(|s| (s.t / 1e-3).round() as usize == k))
         .collect();
@@ -92,10 +92,10 @@ fn lockstep_regulation_converges_to_q_d() {
 
 #[test]
 fn lockstep_force_event_switches_to_compliance_and_back() {
-    if !isolate_or_reexec("lockstep_force_event_switches_to_compliance_and_back") {
+    let Some(iso) = fjr_ros::isolated!() else {
         return;
-    }
-    let r = run(&opts(&[], 11.0, 62));
+    };
+    let r = run(&opts(&[], 11.0, iso.domain));
     let m = &r.metrics;
     let exceed = m.force_first_exceeds_radius.unwrap();
     let comp = r
@@ -159,10 +159,10 @@ fn lockstep_force_event_switches_to_compliance_and_back() {
 
 #[test]
 fn lockstep_over_dds_matches_the_offline_simulator() {
-    if !isolate_or_reexec("lockstep_over_dds_matches_the_offline_simulator") {
+    let Some(iso) = fjr_ros::isolated!() else {
         return;
-    }
-    let o = opts(&[], 12.0, 63);
+    };
+    let o = opts(&[], 12.0, iso.domain);
     let r = run(&o);
     let (offline, div) = sim::run_collect(&r.scenario);
     assert!(div.is_none());
@@ -180,16 +180,16 @@ fn lockstep_over_dds_matches_the_offline_simulator() {
 
 #[test]
 fn wrench_injected_by_a_third_node_causes_the_transition() {
-    if !isolate_or_reexec("wrench_injected_by_a_third_node_causes_the_transition") {
+    let Some(iso) = fjr_ros::isolated!() else {
         return;
-    }
-    let o = opts(&["regulation"], 8.0, 64);
+    };
+    let o = opts(&["regulation"], 8.0, iso.domain);
     let p = resolve(&o).unwrap();
     let rt = runtime();
     let r = rt.block_on(async {
         // A third node, like a user's script: it follows /clock and pushes the tip with 3 N from
         // t = 4 s to 5 s of simulated time.
-        let ctx = fjr_ros::context::create_context_in_domain(64).unwrap();
+        let ctx = fjr_ros::context::create_context_in_domain(iso.domain).unwrap();
         let (id, mut node) = side_node(&ctx, "pusher");
         let clock = topics::subscription::<Clock>(&mut node, &id, "/clock", &clock_qos()).unwrap();
         let push =
@@ -249,10 +249,10 @@ fn wrench_injected_by_a_third_node_causes_the_transition() {
 
 #[test]
 fn plant_with_use_sim_time_follows_an_external_clock() {
-    if !isolate_or_reexec("plant_with_use_sim_time_follows_an_external_clock") {
+    let Some(iso) = fjr_ros::isolated!() else {
         return;
-    }
-    let mut o = opts(&["regulation"], 2.0, 65);
+    };
+    let mut o = opts(&["regulation"], 2.0, iso.domain);
     o.lockstep = false;
     o.plant_overrides = vec![("use_sim_time".into(), "true".into())];
     let p = resolve(&o).unwrap();
@@ -260,7 +260,7 @@ fn plant_with_use_sim_time_follows_an_external_clock() {
     let (r, published) = rt.block_on(async {
         // An external clock (as Gazebo or `ros2 bag play --clock` would be) starting at 100 s and
         // advancing in 10 ms ticks.
-        let ctx = fjr_ros::context::create_context_in_domain(65).unwrap();
+        let ctx = fjr_ros::context::create_context_in_domain(iso.domain).unwrap();
         let (id, mut node) = side_node(&ctx, "external_clock");
         let mut clock = fjr_ros::sim_clock::ClockPublisher::new(&mut node, &id).unwrap();
         let (stop_tx, mut stop_rx) = watch::channel(false);
@@ -272,10 +272,7 @@ fn plant_with_use_sim_time_follows_an_external_clock() {
                     _ = iv.tick() => {}
                     _ = stop_rx.changed() => break,
                 }
-                assert!(clock.publish(
-                    &mut node,
-                    Time::from_nanos(100_000_000_000 + k * 10_000_000)
-                ));
+                assert!(clock.publish(Time::from_nanos(100_000_000_000 + k * 10_000_000)));
                 k += 1;
             }
             drop(clock); // endpoints before their node
@@ -341,12 +338,10 @@ fn diag_value<'a>(s: &'a fjr_msgs::DiagnosticStatus, key: &str) -> &'a str {
 
 #[test]
 fn plant_watchdog_brakes_when_the_controller_dies_and_recovers_when_it_returns() {
-    if !isolate_or_reexec(
-        "plant_watchdog_brakes_when_the_controller_dies_and_recovers_when_it_returns",
-    ) {
+    let Some(iso) = fjr_ros::isolated!() else {
         return;
-    }
-    let mut o = opts(&["regulation"], 60.0, 66);
+    };
+    let mut o = opts(&["regulation"], 60.0, iso.domain);
     o.lockstep = false;
     o.plant_overrides = vec![("diagnostics_period".into(), "0.05".into())];
     let p = resolve(&o).unwrap();
@@ -354,7 +349,7 @@ fn plant_watchdog_brakes_when_the_controller_dies_and_recovers_when_it_returns()
     rt.block_on(async {
         use fjr_controller_node::node::ControllerNode;
         use fjr_plant_node::node::PlantNode;
-        let ctx = fjr_ros::context::create_context_in_domain(66).unwrap();
+        let ctx = fjr_ros::context::create_context_in_domain(iso.domain).unwrap();
         let id = |n: &str| NodeIdentity::from_args(&RosArgs::default(), n, "/").unwrap();
         let (_, mut obs) = side_node(&ctx, "observer");
         let diag = topics::subscription::<fjr_msgs::DiagnosticArray>(
@@ -423,17 +418,17 @@ fn plant_watchdog_brakes_when_the_controller_dies_and_recovers_when_it_returns()
 
 #[test]
 fn bad_torque_commands_are_rejected_counted_and_never_integrated() {
-    if !isolate_or_reexec("bad_torque_commands_are_rejected_counted_and_never_integrated") {
+    let Some(iso) = fjr_ros::isolated!() else {
         return;
-    }
-    let mut o = opts(&["regulation"], 60.0, 67);
+    };
+    let mut o = opts(&["regulation"], 60.0, iso.domain);
     o.plant_overrides = vec![("diagnostics_period".into(), "0.05".into())];
     let p = resolve(&o).unwrap();
     let rt = runtime();
     rt.block_on(async {
         use fjr_msgs::JointState;
         use fjr_plant_node::node::PlantNode;
-        let ctx = fjr_ros::context::create_context_in_domain(67).unwrap();
+        let ctx = fjr_ros::context::create_context_in_domain(iso.domain).unwrap();
         let id = |n: &str| NodeIdentity::from_args(&RosArgs::default(), n, "/").unwrap();
         // The test plays the controller.
         let (_, mut me) = side_node(&ctx, "fake_controller");
@@ -536,15 +531,15 @@ fn bad_torque_commands_are_rejected_counted_and_never_integrated() {
 
 #[test]
 fn ros2_control_output_carries_the_commanded_torque() {
-    if !isolate_or_reexec("ros2_control_output_carries_the_commanded_torque") {
+    let Some(iso) = fjr_ros::isolated!() else {
         return;
-    }
-    let mut o = opts(&["regulation"], 1.0, 68);
+    };
+    let mut o = opts(&["regulation"], 1.0, iso.domain);
     o.controller_overrides = vec![("ros2_control.enabled".into(), "true".into())];
     let p = resolve(&o).unwrap();
     let rt = runtime();
     let (r, got) = rt.block_on(async {
-        let ctx = fjr_ros::context::create_context_in_domain(68).unwrap();
+        let ctx = fjr_ros::context::create_context_in_domain(iso.domain).unwrap();
         let (id, mut node) = side_node(&ctx, "forward_command_controller_stub");
         let sub = topics::subscription::<fjr_msgs::Float64MultiArray>(
             &mut node,

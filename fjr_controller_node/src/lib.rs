@@ -1,8 +1,12 @@
 //! `fjr_controller_node`: runs the unified controller (or a baseline) on each state it receives.
 //!
-//! [`logic`] is the node's behaviour without transport (testable offline); [`node`] is the thin DDS
-//! shell: parameters, topics, the answer loop, diagnostics.
+//! | module | what | transport |
+//! |---|---|---|
+//! | [`logic`] | assembling measurements by stamp, answering each state once, staleness, retuning | none |
+//! | [`diagnostics`] | the `/diagnostics` status and publish-time statistics | none |
+//! | [`node`] | the DDS shell: topics and the answer loop, wiring the two above | DDS |
 #![warn(missing_docs)]
 
+pub mod diagnostics;
 pub mod logic;
 pub mod node;

@@ -1,8 +1,14 @@
 //! `fjr_plant_node`: simulates the 2-link flexible joint robot and speaks ROS 2.
 //!
-//! [`logic`] is the node's behaviour without transport (testable offline); [`node`] is the thin DDS
-//! shell: parameters, topics, the realtime and lockstep loops, diagnostics.
+//! | module | what | transport |
+//! |---|---|---|
+//! | [`logic`] | what torque to apply: brake, watchdog, injected wrenches, rejected messages | none |
+//! | [`schedule`] | when to step, per clock mode: deadlines, the lockstep handshake, following `/clock` | none |
+//! | [`diagnostics`] | the `/diagnostics` status and its loop statistics | none |
+//! | [`node`] | the DDS shell: topics and the loop of each clock mode, wiring the three above | DDS |
 #![warn(missing_docs)]
 
+pub mod diagnostics;
 pub mod logic;
 pub mod node;
+pub mod schedule;

@@ -1,46 +1,41 @@
-//! The DDS shell of the plant node: parameters, topics, the realtime and lockstep loops, diagnostics.
+//! The DDS shell of the plant node: its topics and the translation between messages and
+//! [`PlantLogic`] (what to apply) and [`crate::diagnostics`] (what to report); the loop of each
+//! clock mode, with [`crate::schedule`] deciding when to step, is in `node/loops.rs`.
 
+use crate::diagnostics::{self, LoopWindow, PlantReport, Timing};
 use crate::logic::{Phase, PlantLogic, Settings};
+use crate::schedule::Lockstep;
 use anyhow::{Context as _, Result};
-use fjr_core::config::{plant_config, CONTROLLER_PARAMS, PLANT_NODE, PLANT_PARAMS};
+use fjr_core::config::{
+    plant_config, ClockMode, PlantRuntime, PlantSettings, SharedSettings, CONTROLLER_PARAMS,
+    PLANT_NODE, PLANT_PARAMS,
+};
 use fjr_core::nalgebra::Vector2;
-use fjr_core::params::{ParamError, ParamSet};
+use fjr_core::params::ParamSet;
 use fjr_msgs::convert::{
     joint_state, joint_state_effort, wrench_force, wrench_stamped, BASE_FRAME,
 };
-use fjr_msgs::{
-    DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, Time, WrenchStamped,
-};
-use fjr_ros::context::state_qos;
+use fjr_msgs::{JointState, Time, WrenchStamped};
+use fjr_ros::catalogue;
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
-use fjr_ros::node_params::{self, LiveParams};
-use fjr_ros::param_server::{self, ParamServer, ParamStore};
-use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
+use fjr_ros::resilient::{PublisherHealth, Repair, ResilientPublisher};
+use fjr_ros::shell::{NodeDecl, NodeShell};
 use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
-use fjr_ros::topics::{self, take_all};
+use fjr_ros::topics::take_all;
 use ros2_client::{Context, Node, Subscription};
-use std::sync::mpsc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 use tokio::sync::watch;
 
-/// How often, in lockstep, an unanswered state is published again (discovery, lost samples).
-const LOCKSTEP_RESEND: Duration = Duration::from_millis(20);
+mod loops;
 
-/// How long, at the end of a lockstep run, the plant waits for the answer to its final state.
-const FINAL_ANSWER_TIMEOUT: Duration = Duration::from_secs(2);
-
-fn check(p: &ParamSet) -> Result<(), ParamError> {
-    plant_config(p).map(|_| ())
-}
-
-/// Resolves the plant's parameters from its command line (params files, then `-p`).
-pub fn resolve_params(
-    args: &fjr_ros::ros_args::RosArgs,
-    id: &NodeIdentity,
-) -> Result<ParamSet, ParamError> {
-    node_params::resolve_checked(args, id, PLANT_PARAMS, &[CONTROLLER_PARAMS], check)
-}
+/// The plant node's declaration: name, parameters, cross-parameter check.
+pub const DECL: NodeDecl = NodeDecl {
+    name: PLANT_NODE,
+    params: PLANT_PARAMS,
+    others: &[CONTROLLER_PARAMS],
+    check: |p| plant_config(p).map(|_| ()),
+};
 
 /// What a finished run reports.
 #[derive(Debug, Clone, PartialEq)]
@@ -55,92 +50,92 @@ pub struct PlantSummary {
     pub publishers: PublisherHealth,
 }
 
-/// The plant node. Fields are dropped in order: endpoints before the node (ros2-client logs errors
-/// when a node goes before its endpoints).
-pub struct PlantNode {
-    param_server: Option<ParamServer>,
-    joint_pub: ResilientPublisher<JointState>,
-    motor_pub: ResilientPublisher<JointState>,
-    wrench_pub: ResilientPublisher<WrenchStamped>,
-    diag_pub: ResilientPublisher<DiagnosticArray>,
+/// The topics the plant publishes.
+struct Outputs {
+    joint: ResilientPublisher<JointState>,
+    motor: ResilientPublisher<JointState>,
+    wrench: ResilientPublisher<WrenchStamped>,
     clock: Option<ClockPublisher>,
+}
+
+impl Repair for Outputs {
+    fn repair(&mut self, node: &mut Node) {
+        self.joint.repair(node);
+        self.motor.repair(node);
+        self.wrench.repair(node);
+        self.clock.repair(node);
+    }
+
+    fn health(&self) -> PublisherHealth {
+        self.joint.health() + self.motor.health() + self.wrench.health() + self.clock.health()
+    }
+}
+
+/// The plant node. Its endpoints are declared before the shell, which holds the DDS node: fields
+/// drop in order, and endpoints must go first.
+pub struct PlantNode {
+    out: Outputs,
     clock_follower: Option<ClockFollower>,
     torque_sub: Subscription<JointState>,
     wrench_sub: Subscription<WrenchStamped>,
-    node: Node,
-    id: NodeIdentity,
+    shell: NodeShell,
     logic: PlantLogic,
-    live: LiveParams,
-    param_rx: mpsc::Receiver<String>,
-    lockstep: bool,
-    sim_time: bool,
+    timing: Timing,
     diag_period: f64,
-    stats: Stats,
-}
-
-#[derive(Debug, Default, Clone, Copy)]
-struct Stats {
-    window_start: f64,
-    window_steps: u64,
-    max_lateness: f64,
-    sum_lateness: f64,
-    late_commands: u64,
-    rtt_sum: f64,
-    rtt_n: u64,
-    waiting_since: Option<f64>,
+    next_diag: f64,
+    window: LoopWindow,
+    lockstep: Lockstep,
+    last_phase: Phase,
+    started: Instant,
 }
 
 impl PlantNode {
     /// Creates the node, its topics and its parameter services.
     pub fn new(ctx: &Context, id: NodeIdentity, params: ParamSet) -> Result<Self> {
-        let logic = PlantLogic::new(&params).map_err(|e| anyhow::anyhow!("{e}"))?;
-        let lockstep = params.str("clock_mode") == "lockstep";
-        // In lockstep the plant is the clock; with use_sim_time (realtime mode) it follows an external
-        // /clock (Gazebo, `ros2 bag play --clock`, an rclpy script) instead of the wall clock.
-        let follow_clock = !lockstep && params.bool("use_sim_time");
-        let sim_time = lockstep || follow_clock;
-        let diag_period = params.f64("diagnostics_period");
-        let (store, live, param_rx) = ParamStore::new(params, check, id.fully_qualified_name());
-        let mut node = ctx
-            .new_node(id.node_name()?, param_server::node_options())
-            .context("creating the plant node")?;
-        let q = state_qos();
-        let joint_pub = ResilientPublisher::new(&mut node, &id, "joint_states", &q)?;
-        let motor_pub = ResilientPublisher::new(&mut node, &id, "motor_states", &q)?;
-        let wrench_pub = ResilientPublisher::new(&mut node, &id, "fjr/wrench", &q)?;
-        let diag_pub = ResilientPublisher::new(&mut node, &id, "/diagnostics", &q)?;
-        let clock = if lockstep {
-            Some(ClockPublisher::new(&mut node, &id)?)
-        } else {
-            None
+        let settings = PlantSettings::from_params(&params)?;
+        // In lockstep the plant is the clock; with use_sim_time (realtime mode) it follows an
+        // external /clock (Gazebo, `ros2 bag play --clock`, an rclpy script) instead of the wall.
+        let timing = match (settings.shared.clock_mode, settings.shared.use_sim_time) {
+            (ClockMode::Lockstep, _) => Timing::Lockstep,
+            (ClockMode::Realtime, true) => Timing::FollowingClock,
+            (ClockMode::Realtime, false) => Timing::Realtime,
         };
-        let clock_follower = if follow_clock {
-            Some(ClockFollower::new(&mut node, &id)?)
-        } else {
-            None
+        let diag_period = settings.shared.diagnostics_period;
+        let logic = PlantLogic::from_settings(settings);
+        let mut shell = NodeShell::new(ctx, &DECL, id, params)?;
+        let out = Outputs {
+            joint: shell.publisher(&catalogue::JOINT_STATES)?,
+            motor: shell.publisher(&catalogue::MOTOR_STATES)?,
+            wrench: shell.publisher(&catalogue::WRENCH)?,
+            clock: match timing {
+                Timing::Lockstep => {
+                    let id = shell.id().clone();
+                    Some(ClockPublisher::new(shell.node_mut(), &id)?)
+                }
+                _ => None,
+            },
         };
-        let torque_sub = topics::subscription(&mut node, &id, "fjr/torque_cmd", &q)?;
-        let wrench_sub = topics::subscription(&mut node, &id, "fjr/wrench_cmd", &q)?;
-        let param_server = Some(ParamServer::new(&mut node, store)?);
+        let clock_follower = match timing {
+            Timing::FollowingClock => {
+                let id = shell.id().clone();
+                Some(ClockFollower::new(shell.node_mut(), &id)?)
+            }
+            _ => None,
+        };
         Ok(Self {
-            param_server,
-            joint_pub,
-            motor_pub,
-            wrench_pub,
-            diag_pub,
-            clock,
+            out,
             clock_follower,
-            torque_sub,
-            wrench_sub,
-            node,
-            id,
+            torque_sub: shell.subscription(&catalogue::TORQUE_CMD)?,
+            wrench_sub: shell.subscription(&catalogue::WRENCH_CMD)?,
+            shell,
+            last_phase: logic.phase(),
             logic,
-            live,
-            param_rx,
-            lockstep,
-            sim_time,
+            timing,
             diag_period,
-            stats: Stats::default(),
+            next_diag: 0.0,
+            window: LoopWindow::default(),
+            lockstep: Lockstep::default(),
+            started: Instant::now(),
         })
     }
 
@@ -150,80 +145,86 @@ impl PlantNode {
         mut stop: watch::Receiver<bool>,
         max_time: Option<f64>,
     ) -> Result<PlantSummary> {
-        let serving = self
-            .param_server
-            .take()
-            .context("the node has already run")?
-            .spawn();
-        log::info!(
-            "{}: {} mode at {} Hz; motors braked until the first command on {}",
-            self.id.fully_qualified_name(),
-            if self.lockstep {
-                "lockstep"
-            } else {
-                "realtime"
-            },
+        self.shell.start();
+        self.started = Instant::now();
+        self.shell.log().info(format_args!(
+            "{} mode at {} Hz; motors braked until the first command on {}",
+            self.logic.shared().clock_mode.as_str(),
             1.0 / self.logic.dt(),
-            self.id.resolve("fjr/torque_cmd").unwrap_or_default()
-        );
-        let summary = if self.lockstep {
-            self.run_lockstep(&mut stop, max_time).await
-        } else if self.clock_follower.is_some() {
-            self.run_following_clock(&mut stop, max_time).await
-        } else {
-            let (tx, rx) = tokio::sync::oneshot::channel();
-            let stop2 = stop.clone();
-            let mut me = self;
-            std::thread::Builder::new()
-                .name("fjr-plant-loop".into())
-                .spawn(move || {
-                    let r = me.run_realtime(&stop2, max_time);
-                    let _ = tx.send((r, me));
-                })?;
-            let (r, node) = rx.await.context("plant loop thread ended")?;
-            self = node;
-            r
+            self.shell
+                .id()
+                .resolve(catalogue::TORQUE_CMD.name)
+                .unwrap_or_default()
+        ));
+        let summary = match self.timing {
+            Timing::Lockstep => self.run_lockstep(&mut stop, max_time).await,
+            Timing::FollowingClock => self.run_following_clock(&mut stop, max_time).await,
+            Timing::Realtime => {
+                // A thread of its own: sleeping to a deadline must not wait for the runtime.
+                let (tx, rx) = tokio::sync::oneshot::channel();
+                let mut me = self;
+                std::thread::Builder::new()
+                    .name("fjr-plant-loop".into())
+                    .spawn(move || {
+                        let r = me.run_realtime(&stop, max_time);
+                        let _ = tx.send((r, me));
+                    })?;
+                let (r, node) = rx.await.context("plant loop thread ended")?;
+                self = node;
+                r
+            }
         };
-        fjr_ros::shutdown_node(self, serving).await;
+        self.shell.stop_services().await;
         summary
     }
 
-    fn stamp(&self, wall: Time) -> Time {
-        if let Some(c) = self.clock_follower.as_ref().and_then(|c| c.latest()) {
-            c
-        } else if self.sim_time {
-            Time::from_nanos((self.logic.k() as f64 * self.logic.dt() * 1e9).round() as u64)
-        } else {
-            wall
+    /// The stamp of state k: the followed /clock, k·dt on simulated time, else the wall clock.
+    fn stamp(&self) -> Time {
+        match (
+            self.timing,
+            self.clock_follower.as_ref().and_then(ClockFollower::latest),
+        ) {
+            (_, Some(c)) => c,
+            (Timing::Realtime, None) => Time::now(),
+            _ => Time::from_nanos((self.logic.k() as f64 * self.logic.dt() * 1e9).round() as u64),
         }
     }
 
     fn publish_state(&mut self, stamp: Time, now: f64, tau: &Vector2<f64>) {
+        self.shell.repair(&mut self.out);
         let x = *self.logic.plant().state();
         let spring = self.logic.plant().spring_torque();
         let f = self.logic.measured_force(now);
-        let node = &mut self.node;
-        self.joint_pub
-            .publish(node, joint_state(stamp, &x.q, &x.dq, &spring));
-        self.motor_pub
-            .publish(node, joint_state(stamp, &x.theta, &x.dtheta, tau));
-        self.wrench_pub
-            .publish(node, wrench_stamped(stamp, BASE_FRAME, &f));
-        if let Some(c) = self.clock.as_mut() {
-            c.publish(node, stamp);
+        self.out
+            .joint
+            .publish(joint_state(stamp, &x.q, &x.dq, &spring));
+        self.out
+            .motor
+            .publish(joint_state(stamp, &x.theta, &x.dtheta, tau));
+        self.out
+            .wrench
+            .publish(wrench_stamped(stamp, BASE_FRAME, &f));
+        if let Some(c) = self.out.clock.as_mut() {
+            c.publish(stamp);
         }
     }
 
     /// Takes every pending input; returns the stamp of the newest accepted command.
     fn drain_inputs(&mut self, now: f64) -> Option<Time> {
-        while let Ok(name) = self.param_rx.try_recv() {
-            let p = self.live.snapshot();
-            self.logic.set_settings(Settings::from_params(&p));
-            log::info!(
-                "{}: parameter '{name}' set to {}",
-                self.id.fully_qualified_name(),
-                p.get(&name)
-            );
+        if let Some(p) = self.shell.param_changes() {
+            match (
+                PlantRuntime::from_params(&p),
+                SharedSettings::from_params(&p),
+            ) {
+                (Ok(r), Ok(shared)) => {
+                    self.logic.set_settings(Settings::from_runtime(&r));
+                    self.diag_period = shared.diagnostics_period;
+                }
+                (Err(e), _) | (_, Err(e)) => self
+                    .shell
+                    .log()
+                    .error(format_args!("parameters accepted but not applied: {e}")),
+            }
         }
         let mut newest = None;
         let logic = &mut self.logic;
@@ -235,10 +236,7 @@ impl PlantNode {
                     logic.command(tau, now);
                     newest = Some(stamp);
                 }
-                Err(e) => {
-                    logic.reject_command();
-                    log_rejected("torque command", &e, logic.counters().rejected_commands);
-                }
+                Err(e) => reject_command(logic, &e),
             },
         );
         take_all(
@@ -255,249 +253,31 @@ impl PlantNode {
         newest
     }
 
-    fn run_realtime(
-        &mut self,
-        stop: &watch::Receiver<bool>,
-        max_time: Option<f64>,
-    ) -> Result<PlantSummary> {
-        let dt = self.logic.dt();
-        let period = Duration::from_secs_f64(dt);
-        reduce_timer_slack();
-        let start = Instant::now();
-        let mut next = start;
-        let mut next_diag = 0.0;
-        let mut last_phase = self.logic.phase();
-        let mut tau = Vector2::zeros();
-        self.publish_state(self.stamp(Time::now()), 0.0, &tau);
-        while !*stop.borrow() && max_time.map_or(true, |m| self.logic.t() < m) {
-            next += period;
-            let now_i = Instant::now();
-            if next > now_i {
-                std::thread::sleep(next - now_i);
-            }
-            let now = start.elapsed().as_secs_f64();
-            let late = (now - next.duration_since(start).as_secs_f64()).max(0.0);
-            self.stats.max_lateness = self.stats.max_lateness.max(late);
-            self.stats.sum_lateness += late;
-            self.stats.window_steps += 1;
-            if late > 0.1 {
-                // A long stall (machine suspended, debugger): do not try to catch up in a burst.
-                next = Instant::now();
-            }
-            self.drain_inputs(now);
-            tau = self.logic.step(now).tau;
-            self.publish_state(self.stamp(Time::now()), now, &tau);
-            self.report_phase(&mut last_phase);
-            if now >= next_diag {
-                self.publish_diagnostics(now);
-                next_diag = now + self.diag_period;
-            }
-        }
-        Ok(self.summary())
+    /// One period: inputs, the step, the phase report. Returns the torque applied.
+    fn step(&mut self, now: f64) -> Vector2<f64> {
+        self.drain_inputs(now);
+        let tau = self.logic.step(now).tau;
+        self.report_phase();
+        tau
     }
 
-    async fn run_lockstep(
-        &mut self,
-        stop: &mut watch::Receiver<bool>,
-        max_time: Option<f64>,
-    ) -> Result<PlantSummary> {
-        let wall = Instant::now();
-        let mut next_diag = 0.0;
-        let mut last_phase = self.logic.phase();
-        let mut tau = Vector2::zeros();
-        let watchdog = Settings::from_params(&self.live.snapshot()).watchdog_timeout;
-        'run: while max_time.map_or(true, |m| self.logic.t() < m - 0.5 * self.logic.dt()) {
-            // Publish state k, then wait for the command that answers it (same stamp).
-            let stamp = self.stamp(Time::ZERO);
-            let sent = wall.elapsed().as_secs_f64();
-            self.publish_state(stamp, self.logic.t(), &tau);
-            loop {
-                if *stop.borrow() {
-                    break 'run;
-                }
-                let now_wall = wall.elapsed().as_secs_f64();
-                if now_wall >= next_diag {
-                    self.publish_diagnostics(now_wall);
-                    next_diag = now_wall + self.diag_period;
-                }
-                let got = tokio::select! {
-                    r = self.torque_sub.async_take() => Some(r),
-                    _ = tokio::time::sleep(LOCKSTEP_RESEND) => None,
-                    _ = stop.changed() => continue,
-                };
-                match got {
-                    Some(Ok((msg, _))) => match joint_state_effort(&msg) {
-                        Ok(t) if msg.header.stamp == stamp => {
-                            self.drain_inputs(self.logic.t());
-                            self.logic.command(t, self.logic.t());
-                            self.stats.rtt_sum += wall.elapsed().as_secs_f64() - sent;
-                            self.stats.rtt_n += 1;
-                            self.stats.waiting_since = None;
-                            break;
-                        }
-                        Ok(_) => self.stats.late_commands += 1,
-                        Err(e) => {
-                            self.logic.reject_command();
-                            log_rejected(
-                                "torque command",
-                                &e,
-                                self.logic.counters().rejected_commands,
-                            );
-                        }
-                    },
-                    Some(Err(e)) => {
-                        self.logic.reject_command();
-                        log::warn!("torque command could not be read: {e:?}");
-                    }
-                    None => {
-                        // Unanswered: publish the same state again (it may have been sent before the
-                        // controller matched). Time stands still while the controller is silent.
-                        if self.drain_inputs(self.logic.t()) == Some(stamp) {
-                            // The answer was waiting in the queue after all (drain_inputs applied it).
-                            self.stats.waiting_since = None;
-                            break;
-                        }
-                        self.publish_state(stamp, self.logic.t(), &tau);
-                        let since = *self.stats.waiting_since.get_or_insert(now_wall);
-                        if self.logic.phase() == Phase::Running && now_wall - since > watchdog {
-                            log::warn!(
-                                "{}: no torque command for {:.2} s: time stopped, waiting",
-                                self.id.fully_qualified_name(),
-                                now_wall - since
-                            );
-                            self.stats.waiting_since = Some(now_wall);
-                        }
-                    }
-                }
-            }
-            tau = self.logic.step(self.logic.t()).tau;
-            self.report_phase(&mut last_phase);
-        }
-        // Publish the final state so every step has its state on the wire, and wait (bounded) for
-        // its answer: only that proves the state left this process before the writers go (on a
-        // loaded machine a sample still queued at exit is lost). The answer is not applied.
-        let stamp = self.stamp(Time::ZERO);
-        self.publish_state(stamp, self.logic.t(), &tau);
-        if !*stop.borrow() {
-            self.await_answer(stamp, stop, &tau).await;
-        }
-        self.publish_diagnostics(wall.elapsed().as_secs_f64());
-        Ok(self.summary())
+    /// Wall time since the run started \[s\].
+    fn wall(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
     }
 
-    /// Waits up to [`FINAL_ANSWER_TIMEOUT`] (or until stopped) for a command stamped `stamp`,
-    /// republishing the state every [`LOCKSTEP_RESEND`]; false when none came.
-    async fn await_answer(
-        &mut self,
-        stamp: Time,
-        stop: &mut watch::Receiver<bool>,
-        tau: &Vector2<f64>,
-    ) -> bool {
-        let deadline = tokio::time::Instant::now() + FINAL_ANSWER_TIMEOUT;
-        while !*stop.borrow() {
-            let got = tokio::select! {
-                r = self.torque_sub.async_take() => Some(r),
-                _ = tokio::time::sleep(LOCKSTEP_RESEND) => None,
-                _ = tokio::time::sleep_until(deadline) => break,
-                _ = stop.changed() => continue,
-            };
-            match got {
-                Some(Ok((msg, _))) if msg.header.stamp == stamp => return true,
-                Some(_) => {}
-                None => self.publish_state(stamp, self.logic.t(), tau),
-            }
-        }
-        if !*stop.borrow() {
-            log::warn!(
-                "{}: the final state (t = {:.3} s) went unanswered",
-                self.id.fully_qualified_name(),
-                self.logic.t()
-            );
-        }
-        false
-    }
-
-    /// use_sim_time in realtime mode: one control period per `dt` of the external /clock (several if
-    /// the clock jumps, none while it stands still); stamps are the /clock time.
-    async fn run_following_clock(
-        &mut self,
-        stop: &mut watch::Receiver<bool>,
-        max_time: Option<f64>,
-    ) -> Result<PlantSummary> {
-        let wall = Instant::now();
-        let dt = self.logic.dt();
-        let mut next_diag = 0.0;
-        let mut last_phase = self.logic.phase();
-        let mut tau = Vector2::zeros();
-        // Clock arithmetic in integer nanoseconds: accumulating f64 seconds near t = 100 s drifts by
-        // more than any epsilon after a few hundred periods and would drop a step.
-        let dt_ns = (dt * 1e9).round() as i64;
-        let mut stepped_to: Option<i64> = None;
-        log::info!(
-            "{}: use_sim_time: following /clock",
-            self.id.fully_qualified_name()
-        );
-        while !*stop.borrow() && max_time.map_or(true, |m| self.logic.t() < m) {
-            let Some(follower) = self.clock_follower.as_mut() else {
-                break;
-            };
-            let t = tokio::select! {
-                r = follower.next() => match r { Ok(t) => t.as_nanos(), Err(_) => continue },
-                _ = tokio::time::sleep(Duration::from_millis(100)) => { self.maybe_diagnostics(&wall, &mut next_diag); continue }
-                _ = stop.changed() => continue,
-            };
-            let from = *stepped_to.get_or_insert(t);
-            if t < from {
-                log::warn!(
-                    "{}: /clock jumped back from {:.3} s to {:.3} s; following it",
-                    self.id.fully_qualified_name(),
-                    from as f64 * 1e-9,
-                    t as f64 * 1e-9
-                );
-                stepped_to = Some(t);
-                continue;
-            }
-            let mut periods = ((t - from) / dt_ns) as u64;
-            let now = t as f64 * 1e-9;
-            if let Some(m) = max_time {
-                let left = ((m - self.logic.t()) / dt - 1e-9).ceil().max(0.0) as u64;
-                periods = periods.min(left);
-            }
-            for _ in 0..periods {
-                self.drain_inputs(now);
-                tau = self.logic.step(now).tau;
-                self.report_phase(&mut last_phase);
-            }
-            stepped_to = Some(from + periods as i64 * dt_ns);
-            if periods > 0 {
-                self.publish_state(self.stamp(Time::ZERO), now, &tau);
-            }
-            self.maybe_diagnostics(&wall, &mut next_diag);
-        }
-        Ok(self.summary())
-    }
-
-    fn maybe_diagnostics(&mut self, wall: &Instant, next_diag: &mut f64) {
-        let now = wall.elapsed().as_secs_f64();
-        if now >= *next_diag {
-            self.publish_diagnostics(now);
-            *next_diag = now + self.diag_period;
-        }
-    }
-
-    fn report_phase(&self, last: &mut Phase) {
+    fn report_phase(&mut self) {
         let p = self.logic.phase();
-        if p != *last {
+        if p != self.last_phase {
             match p {
-                Phase::Watchdog => log::warn!("{}: {}", self.id.fully_qualified_name(), p.as_str()),
-                _ => log::info!(
-                    "{}: {} (t = {:.3} s)",
-                    self.id.fully_qualified_name(),
+                Phase::Watchdog => self.shell.log().warn(format_args!("{}", p.as_str())),
+                _ => self.shell.log().info(format_args!(
+                    "{} (t = {:.3} s)",
                     p.as_str(),
                     self.logic.t()
-                ),
+                )),
             }
-            *last = p;
+            self.last_phase = p;
         }
     }
 
@@ -506,117 +286,36 @@ impl PlantNode {
             t: self.logic.t(),
             counters: self.logic.counters(),
             phase: self.logic.phase(),
-            publishers: self.publisher_health(),
+            publishers: self.shell.health(&self.out),
         }
     }
 
-    /// Samples refused and writers replaced, over every publisher.
-    fn publisher_health(&self) -> PublisherHealth {
-        [
-            self.joint_pub.health(),
-            self.motor_pub.health(),
-            self.wrench_pub.health(),
-            self.diag_pub.health(),
-        ]
-        .into_iter()
-        .chain(self.clock.as_ref().map(ClockPublisher::health))
-        .sum()
+    fn maybe_diagnostics(&mut self, now: f64) {
+        if now >= self.next_diag {
+            self.publish_diagnostics(now);
+            self.next_diag = now + self.diag_period;
+        }
     }
 
     fn publish_diagnostics(&mut self, now: f64) {
-        let health = self.publisher_health();
-        let c = self.logic.counters();
-        let stamp = self.stamp(Time::now());
-        let s = &mut self.stats;
-        let window = (now - s.window_start).max(1e-9);
-        let rate = s.window_steps as f64 / window;
-        let mean_late = if s.window_steps > 0 {
-            s.sum_lateness / s.window_steps as f64
-        } else {
-            0.0
+        let report = PlantReport {
+            timing: self.timing,
+            phase: self.logic.phase(),
+            t: self.logic.t(),
+            counters: self.logic.counters(),
+            publishers: self.shell.health(&self.out),
+            window: &self.window,
+            lockstep: &self.lockstep,
+            now,
         };
-        let phase = self.logic.phase();
-        let level = match phase {
-            Phase::Running if c.rejected_commands == 0 => DiagnosticStatus::OK,
-            Phase::Watchdog => DiagnosticStatus::ERROR,
-            _ => DiagnosticStatus::WARN,
-        };
-        let mut values = vec![
-            KeyValue::new("phase", phase.as_str()),
-            KeyValue::new(
-                "clock_mode",
-                if self.lockstep {
-                    "lockstep"
-                } else if self.clock_follower.is_some() {
-                    "following /clock"
-                } else {
-                    "realtime"
-                },
-            ),
-            KeyValue::new("scenario_time_s", format!("{:.6}", self.logic.t())),
-            KeyValue::new("steps", c.steps),
-            KeyValue::new("torque_commands", c.commands),
-            KeyValue::new("rejected_torque_commands", c.rejected_commands),
-            KeyValue::new("injected_wrenches", c.wrenches),
-            KeyValue::new("rejected_wrenches", c.rejected_wrenches),
-            KeyValue::new("watchdog_trips", c.watchdog_trips),
-        ];
-        values.extend(health.key_values());
-        if self.lockstep {
-            let rtt = if s.rtt_n > 0 {
-                s.rtt_sum / s.rtt_n as f64
-            } else {
-                0.0
-            };
-            values.push(KeyValue::new(
-                "mean_round_trip_us",
-                format!("{:.1}", rtt * 1e6),
-            ));
-            values.push(KeyValue::new("stale_commands", s.late_commands));
-        } else {
-            values.push(KeyValue::new("loop_rate_hz", format!("{rate:.1}")));
-            values.push(KeyValue::new(
-                "mean_lateness_us",
-                format!("{:.1}", mean_late * 1e6),
-            ));
-            values.push(KeyValue::new(
-                "max_lateness_us",
-                format!("{:.1}", s.max_lateness * 1e6),
-            ));
-        }
-        let status = DiagnosticStatus {
-            level,
-            name: format!("{}: simulation loop", PLANT_NODE),
-            message: phase.as_str().to_string(),
-            hardware_id: self.id.fully_qualified_name(),
-            values,
-        };
-        let msg = DiagnosticArray {
-            header: Header {
-                stamp,
-                frame_id: String::new(),
-            },
-            status: vec![status],
-        };
-        self.diag_pub.publish(&mut self.node, msg);
-        *s = Stats {
-            window_start: now,
-            late_commands: s.late_commands,
-            rtt_sum: s.rtt_sum,
-            rtt_n: s.rtt_n,
-            waiting_since: s.waiting_since,
-            ..Default::default()
-        };
+        let status = diagnostics::status(&report, self.shell.log().name().to_string());
+        let sim_time = (self.timing != Timing::Realtime).then(|| self.stamp());
+        self.shell.publish_diagnostics(sim_time, status);
+        self.window = LoopWindow::starting(now);
     }
 }
 
-/// Linux lets a sleeping thread wake up to 50 µs late by default ("timer slack"), which at 1 kHz is
-/// 5 % of the period on every tick; a loop thread asks for 1 ns. Best effort: failure leaves the
-/// default, visible as lateness in /diagnostics.
-fn reduce_timer_slack() {
-    #[cfg(target_os = "linux")]
-    // SAFETY: PR_SET_TIMERSLACK takes an integer argument and affects only the calling thread.
-    unsafe {
-        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
-    }
+fn reject_command(logic: &mut PlantLogic, e: &dyn std::fmt::Display) {
+    logic.reject_command();
+    log_rejected("torque command", e, logic.counters().rejected_commands);
 }

@@ -1,25 +1,27 @@
-//! The `main` of an fjr node binary: ROS arguments, logging, parameters, context, runtime, Ctrl-C.
+//! The `main` of an fjr node binary (ROS arguments, logging, parameters, context, runtime, Ctrl-C),
+//! and [`run_until_signal`], the runtime-plus-signal set-up every fjr binary uses.
 //!
 //! Exit codes: 0 after a clean stop (Ctrl-C / SIGTERM), 2 for a bad command line, parameter or
 //! `ROS_DOMAIN_ID` (with a message naming it, never a panic), 1 for a runtime failure.
 
 use crate::names::NodeIdentity;
 use crate::ros_args::RosArgs;
-use fjr_core::params::ParamError;
+use crate::shell::NodeDecl;
+use fjr_core::params::ParamSet;
 use std::future::Future;
 use std::process::ExitCode;
 use tokio::sync::watch;
 
-/// Runs a node binary. `prepare` resolves and checks the node's parameters (any error exits 2
-/// before DDS starts); `run` builds the node on the context and runs it until the stop signal.
-pub fn run_node_main<P, Fut>(
-    default_name: &str,
-    prepare: impl FnOnce(&RosArgs, &NodeIdentity) -> Result<P, ParamError>,
-    run: impl FnOnce(ros2_client::Context, NodeIdentity, P, watch::Receiver<bool>) -> Fut,
+/// Runs the node binary of `decl`: its parameters are resolved and checked first (any error exits
+/// 2 before DDS starts); `run` builds the node on the context and runs it until the stop signal.
+pub fn run_node_main<Fut>(
+    decl: &NodeDecl,
+    run: impl FnOnce(ros2_client::Context, NodeIdentity, ParamSet, watch::Receiver<bool>) -> Fut,
 ) -> ExitCode
 where
     Fut: Future<Output = anyhow::Result<()>>,
 {
+    let default_name = decl.name;
     let usage = format!(
         "usage: {default_name} [--ros-args [-p NAME:=VALUE] [--params-file FILE] [-r FROM:=TO] [-r __node:=NAME] [-r __ns:=/NS] [--log-level LEVEL]]\n\
          Parameters: later --params-file override earlier ones; -p always overrides every file."
@@ -53,7 +55,7 @@ where
         }
     };
     let fqn = id.fully_qualified_name();
-    let prepared = match prepare(&args, &id) {
+    let prepared = match decl.resolve(&args, &id) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("error: {fqn}: {e}");
@@ -67,26 +69,13 @@ where
             return ExitCode::from(2);
         }
     };
-    let rt = match tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-    {
-        Ok(rt) => rt,
+    let result = match run_until_signal(|stop| run(ctx, id, prepared, stop)) {
+        Ok(r) => r,
         Err(e) => {
             eprintln!("error: {fqn}: cannot start the runtime: {e}");
             return ExitCode::from(1);
         }
     };
-    let result = rt.block_on(async move {
-        let (tx, rx) = watch::channel(false);
-        tokio::spawn(async move {
-            wait_for_shutdown_signal().await;
-            log::info!("shutting down");
-            let _ = tx.send(true);
-        });
-        run(ctx, id, prepared, rx).await
-    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -94,6 +83,32 @@ where
             ExitCode::from(1)
         }
     }
+}
+
+/// Runs `f` to completion on a fresh multi-thread tokio runtime (2 workers, every driver), handing it
+/// a stop flag that turns true on the first Ctrl-C or SIGTERM. The only error is a runtime that
+/// cannot be built; what `f` returns, error or not, is `T`.
+///
+/// This is the one place where fjr's binaries (the node executables, `fjr launch`, `fjr record`)
+/// set up their runtime and their signal handling.
+pub fn run_until_signal<F, Fut, T>(f: F) -> std::io::Result<T>
+where
+    F: FnOnce(watch::Receiver<bool>) -> Fut,
+    Fut: Future<Output = T>,
+{
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    Ok(rt.block_on(async move {
+        let (tx, rx) = watch::channel(false);
+        tokio::spawn(async move {
+            wait_for_shutdown_signal().await;
+            log::info!("shutting down");
+            let _ = tx.send(true);
+        });
+        f(rx).await
+    }))
 }
 
 /// Resolves on Ctrl-C or SIGTERM.

@@ -5,7 +5,8 @@
 //!
 //! Its default QoS is not ROS's either (subscriptions best-effort depth 1; publishers reliable
 //! depth 1 that may block `publish()` for 100 ms when the send window is full), so every fjr
-//! topic uses one of the profiles below explicitly.
+//! topic uses one of the profiles below explicitly; [`crate::catalogue`] says which topic uses
+//! which ([`crate::catalogue::QosKind`]).
 
 use ros2_client::{
     qos::{Durability, History, WhenFull},

@@ -1,4 +1,5 @@
-//! Running DDS tests inside a loopback-only network namespace, on anyone's machine.
+//! Running DDS tests inside a loopback-only network namespace, each in a DDS domain of its own, on
+//! anyone's machine.
 //!
 //! DDS discovers peers by multicast on every interface: a test that creates a `Context` on a
 //! developer's laptop talks to the office network. Put this at the top of every such test:
@@ -6,12 +7,17 @@
 //! ```no_run
 //! #[test]
 //! fn talks_dds() {
-//!     if !fjr_ros::isolation::isolate_or_reexec("talks_dds") {
+//!     let Some(iso) = fjr_ros::isolated!() else {
 //!         return; // the body ran (and passed) in an isolated child process
-//!     }
-//!     // ... create Contexts, publish, subscribe ...
+//!     };
+//!     let ctx = fjr_ros::context::create_context_in_domain(iso.domain).unwrap();
+//!     // ... publish, subscribe; a child process gets ROS_DOMAIN_ID = iso.domain ...
 //! }
 //! ```
+//!
+//! [`isolated!`](crate::isolated) takes the test's libtest name from where it is written (the
+//! test function's path, see [`test_name!`](crate::test_name)), so it must stand in the test
+//! function itself, not in a closure or an async block (it panics there).
 //!
 //! Outside isolation, the call re-runs the current test executable with
 //! `--exact <test_name> --nocapture --test-threads=1` under `unshare -rn` (a new user and network
@@ -20,16 +26,112 @@
 //! `FJR_NETNS=1`; the child then runs the body. The parent asserts the child succeeded and
 //! panics with its output otherwise. If no namespace can be made it panics: never a silent skip.
 //!
-//! `test_name` is the test's path as libtest prints it (`module::tests::name` for unit tests,
-//! the bare function name at the top level of an integration test file).
+//! **Domains.** Each test gets [`Isolated::domain`] and [`Isolated::second_domain`], a pair of
+//! `ROS_DOMAIN_ID`s no other test of the same binary gets: a process-wide counter hands out pairs
+//! from [`FIRST_DOMAIN`] on, and panics when they run out (more than
+//! [`MAX_TESTS_PER_BINARY`] isolated tests in one binary) rather than ever handing one out twice.
+//! The parent allocates the pair when it re-executes a test and passes it to the child in
+//! [`DOMAIN_ENV_VAR`]; when the whole run is already isolated (`scripts/netns cargo test`, all
+//! tests of a binary in one namespace, in parallel threads), the counter of that process allocates
+//! it. Test binaries run one after another, so only tests of one binary ever share a namespace.
+//!
+//! `test_name` (for [`isolate`]) is the test's path as libtest prints it (`module::tests::name`
+//! for unit tests, the bare function name at the top level of an integration test file).
 
 use std::{
     path::Path,
     process::{Command, Output, Stdio},
+    sync::atomic::{AtomicU16, Ordering},
 };
+
+use crate::context::MAX_DOMAIN_ID;
 
 /// Set to `1` in the isolated child.
 pub const ENV_VAR: &str = "FJR_NETNS";
+
+/// Set in a re-executed child: the first of the two domain ids its parent allocated for it.
+pub const DOMAIN_ENV_VAR: &str = "FJR_TEST_DOMAIN";
+
+/// The first domain id handed out (0, every ROS tool's default, is never used).
+pub const FIRST_DOMAIN: u16 = 1;
+
+/// How many isolated tests one test binary can have: domain ids come in pairs, up to
+/// [`MAX_DOMAIN_ID`].
+pub const MAX_TESTS_PER_BINARY: u16 = (MAX_DOMAIN_ID + 1 - FIRST_DOMAIN) / 2;
+
+static NEXT_DOMAIN: AtomicU16 = AtomicU16::new(FIRST_DOMAIN);
+
+/// Allocates a pair of domain ids no other caller in this process gets.
+///
+/// # Panics
+/// When the ids are used up (more than [`MAX_TESTS_PER_BINARY`] calls).
+pub fn allocate_domain_pair() -> u16 {
+    let d = NEXT_DOMAIN.fetch_add(2, Ordering::Relaxed);
+    assert!(
+        (FIRST_DOMAIN..MAX_DOMAIN_ID).contains(&d),
+        "more than {MAX_TESTS_PER_BINARY} isolated DDS tests in one test binary: no unique \
+         ROS_DOMAIN_ID left (split the binary)"
+    );
+    d
+}
+
+/// What an isolated test runs with.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Isolated {
+    /// The test's libtest name.
+    pub name: String,
+    /// Its `ROS_DOMAIN_ID`: no other test of this binary uses it.
+    pub domain: u16,
+}
+
+impl Isolated {
+    /// A second domain of this test's own (`domain + 1`), for a test that needs two.
+    pub fn second_domain(&self) -> u16 {
+        self.domain + 1
+    }
+}
+
+/// The libtest name of the test function a [`test_name!`](crate::test_name) stands in, from the
+/// `std::any::type_name` of a marker function defined there (`crate::module::test::marker`): the
+/// path without the crate and the marker.
+///
+/// # Panics
+/// When the marker is not directly in a function (a closure or an async block in between).
+pub fn test_name_from_marker(marker_path: &str) -> String {
+    assert!(
+        !marker_path.contains('{'),
+        "fjr_ros::isolated!/test_name! must be used in the test function itself, not in a \
+         closure or async block ({marker_path})"
+    );
+    let path = marker_path
+        .rsplit_once("::")
+        .map_or(marker_path, |(p, _marker)| p);
+    path.split_once("::")
+        .map_or(path, |(_crate, p)| p)
+        .to_owned()
+}
+
+/// The libtest name of the enclosing test function (e.g. `isolation::tests::name` in a unit test,
+/// `name` at the top of an integration test file).
+#[macro_export]
+macro_rules! test_name {
+    () => {{
+        fn __fjr_test_name_marker() {}
+        $crate::isolation::test_name_from_marker(::std::any::type_name_of_val(
+            &__fjr_test_name_marker,
+        ))
+    }};
+}
+
+/// `Some(`[`Isolated`]`)`: run the test body, in a loopback-only namespace, with the test's own
+/// domain; `None`: the body already ran (and passed) in an isolated child, return. See
+/// [`isolate`] (this is `isolate(&test_name!())`) and the [module](crate::isolation) docs.
+#[macro_export]
+macro_rules! isolated {
+    () => {
+        $crate::isolation::isolate(&$crate::test_name!())
+    };
+}
 
 /// The network interfaces of the current network namespace, from `/proc/net/dev`.
 ///
@@ -108,17 +210,18 @@ fn describe(out: &Output) -> String {
     )
 }
 
-/// Runs the calling test in a loopback-only network namespace.
+/// Runs the calling test in a loopback-only network namespace, with a domain of its own.
 ///
-/// Returns `true` when already isolated (`FJR_NETNS=1`, checked against `/proc/net/dev`): run the
-/// test body. Otherwise re-runs this one test in a fresh namespace, panics if it failed, and
-/// returns `false`: return from the test.
+/// Returns `Some` when already isolated (`FJR_NETNS=1`, checked against `/proc/net/dev`): run the
+/// test body with [`Isolated::domain`] (the parent's allocation from [`DOMAIN_ENV_VAR`], or this
+/// process's). Otherwise allocates the test's domains, re-runs this one test in a fresh namespace,
+/// panics if it failed, and returns `None`: return from the test.
 ///
 /// # Panics
 /// When `FJR_NETNS=1` but interfaces other than `lo` exist (so a stray variable cannot let a
-/// test talk to a real network), when no namespace can be created, when the child fails, or
-/// when the child ran no test (a wrong `test_name`).
-pub fn isolate_or_reexec(test_name: &str) -> bool {
+/// test talk to a real network), when no namespace can be created, when the child fails, when the
+/// child ran no test (a wrong `test_name`), or when the domains are used up.
+pub fn isolate(test_name: &str) -> Option<Isolated> {
     if std::env::var(ENV_VAR).as_deref() == Ok("1") {
         let ifs = network_interfaces();
         assert!(
@@ -126,14 +229,28 @@ pub fn isolate_or_reexec(test_name: &str) -> bool {
             "{ENV_VAR}=1 but this network namespace is not loopback-only (interfaces: {ifs:?}); \
              refusing to run DDS traffic here"
         );
-        return true;
+        let domain = match std::env::var(DOMAIN_ENV_VAR) {
+            Ok(v) => match v.parse::<u16>() {
+                Ok(d) if (FIRST_DOMAIN..MAX_DOMAIN_ID).contains(&d) => d,
+                _ => panic!("{DOMAIN_ENV_VAR}='{v}': expected a domain id in {FIRST_DOMAIN}..{MAX_DOMAIN_ID}"),
+            },
+            Err(_) => allocate_domain_pair(),
+        };
+        eprintln!(
+            "isolated DDS test '{test_name}': ROS_DOMAIN_ID {domain} (and {})",
+            domain + 1
+        );
+        return Some(Isolated {
+            name: test_name.to_owned(),
+            domain,
+        });
     }
     let flags = match unshare_flags() {
         Ok(f) => f,
         Err(e) => panic!("cannot isolate DDS test '{test_name}': {e}"),
     };
     let exe = std::env::current_exe().expect("current test executable path");
-    let out = reexec(flags, &exe, test_name);
+    let out = reexec(flags, &exe, test_name, allocate_domain_pair());
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -146,16 +263,23 @@ pub fn isolate_or_reexec(test_name: &str) -> bool {
         "isolated run of '{test_name}' ran no test (is the name the full libtest path?)\n{}",
         describe(&out)
     );
-    false
+    None
 }
 
-fn reexec(flags: &str, exe: &Path, test_name: &str) -> Output {
+/// [`isolate`] for callers that need no domain: `true` = run the body, `false` = return.
+/// Prefer [`isolated!`](crate::isolated), which also names the test.
+pub fn isolate_or_reexec(test_name: &str) -> bool {
+    isolate(test_name).is_some()
+}
+
+fn reexec(flags: &str, exe: &Path, test_name: &str, domain: u16) -> Output {
     Command::new("unshare")
         .arg(flags)
         .args(["sh", "-c", SETUP])
         .arg(exe)
         .args(["--exact", test_name, "--nocapture", "--test-threads=1"])
         .env(ENV_VAR, "1")
+        .env(DOMAIN_ENV_VAR, domain.to_string())
         .stdin(Stdio::null())
         .output()
         .unwrap_or_else(|e| panic!("cannot start `unshare` for '{test_name}': {e}"))
@@ -169,9 +293,14 @@ mod tests {
     /// and with a forged `FJR_NETNS=1` `isolate_or_reexec` panics on the extra interfaces.
     #[test]
     fn child_sees_only_loopback_with_multicast() {
-        if !isolate_or_reexec("isolation::tests::child_sees_only_loopback_with_multicast") {
+        let Some(iso) = crate::isolated!() else {
             return;
-        }
+        };
+        assert_eq!(
+            iso.name,
+            "isolation::tests::child_sees_only_loopback_with_multicast"
+        );
+        assert!(iso.domain >= FIRST_DOMAIN && iso.second_domain() <= MAX_DOMAIN_ID);
         assert_eq!(network_interfaces().unwrap(), ["lo"]);
         let out = Command::new("ip")
             .args(["-o", "link", "show", "lo"])
@@ -198,6 +327,33 @@ mod tests {
             .map(|s| *s)
             .unwrap_or_default();
         assert!(msg.contains("ran no test"), "{msg}");
+    }
+
+    #[test]
+    fn test_names_come_from_the_enclosing_function() {
+        assert_eq!(
+            crate::test_name!(),
+            "isolation::tests::test_names_come_from_the_enclosing_function"
+        );
+        assert_eq!(
+            test_name_from_marker("dds::lockstep_regulation::__fjr_test_name_marker"),
+            "lockstep_regulation"
+        );
+        let in_closure = std::panic::catch_unwind(|| crate::test_name!());
+        assert!(in_closure.is_err());
+    }
+
+    #[test]
+    fn domain_pairs_are_never_handed_out_twice() {
+        let a = allocate_domain_pair();
+        let b = allocate_domain_pair();
+        assert!(a >= FIRST_DOMAIN && b >= FIRST_DOMAIN);
+        assert!(a.abs_diff(b) >= 2, "{a} {b}");
+        assert!(
+            a < MAX_DOMAIN_ID && b < MAX_DOMAIN_ID,
+            "{a} {b}: room for the second"
+        );
+        assert_eq!(MAX_TESTS_PER_BINARY, 116);
     }
 
     #[test]

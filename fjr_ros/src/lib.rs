@@ -6,34 +6,41 @@
 //! | [`names`] | name validation, topic expansion (`~`, `{node}`) and rcl-style remapping |
 //! | [`context`] | a `Context` honouring `ROS_DOMAIN_ID`; the QoS profiles fjr uses |
 //! | [`topics`] | typed publishers/subscriptions from a ROS name and a [`fjr_msgs::RosMessage`] |
+//! | [`catalogue`] | every fjr topic once: name, type, QoS (latched or not), publishers; typed endpoint helpers |
 //! | [`sim_clock`] | `/clock` as `rosgraph_msgs/Clock` (ros2-client's sim time uses the wrong type) |
 //! | [`node_params`] | a node's parameters: resolved from the command line, live while it runs |
 //! | [`param_server`] | the six parameter services and `/parameter_events`, with full descriptors (no spinner) |
 //! | [`params_bridge`] | core `ParamValue` ↔ ros2-client `ParameterValue` |
+//! | [`shell`] | the node shell both nodes share: declaration, parameters, `/diagnostics`, start/shutdown |
 //! | [`resilient`] | publishers that replace their writer when a stuck reader stalls it (RustDDS) |
 //! | [`isolation`] | re-running DDS tests inside a loopback-only network namespace |
 //!
-//! A node's start-up, in order:
+//! A node's life, in order (both fjr nodes do this through [`shell`]):
 //! ```no_run
 //! # async fn f() -> anyhow::Result<()> {
-//! use fjr_ros::{context, names::NodeIdentity, ros_args::RosArgs, topics};
-//! let args = RosArgs::from_env()?;                       // user_args go to clap
-//! let id = NodeIdentity::from_args(&args, "fjr_plant_node", "/")?;
-//! let ctx = context::create_context()?;                  // ROS_DOMAIN_ID
-//! let mut node = ctx.new_node(id.node_name()?, fjr_ros::param_server::node_options())?;
-//! let js = topics::publisher::<fjr_msgs::JointState>(&mut node, &id, "joint_states", &context::state_qos())?;
-//! let (store, _live, _changes) = fjr_ros::param_server::ParamStore::new(
-//!     fjr_core::params::ParamSet::defaults(fjr_core::config::PLANT_PARAMS),
-//!     |_| Ok(()),
-//!     id.fully_qualified_name(),
-//! );
-//! let serving = fjr_ros::param_server::ParamServer::new(&mut node, store)?.spawn();
-//! js.publish(fjr_msgs::JointState::default()).ok();
-//! fjr_ros::shutdown_node((js, node), serving).await;
+//! use fjr_ros::{context, names::NodeIdentity, ros_args::RosArgs};
+//! use fjr_ros::shell::{NodeDecl, NodeShell};
+//! const DECL: NodeDecl = NodeDecl {
+//!     name: "fjr_plant_node",
+//!     params: fjr_core::config::PLANT_PARAMS,
+//!     others: &[],
+//!     check: |_| Ok(()),
+//! };
+//! let args = RosArgs::from_env()?;                        // user_args go to clap
+//! let id = NodeIdentity::from_args(&args, DECL.name, "/")?;
+//! let params = DECL.resolve(&args, &id)?;                 // params files, then -p; checked
+//! let ctx = context::create_context()?;                   // ROS_DOMAIN_ID
+//! let mut shell = NodeShell::new(&ctx, &DECL, id, params)?; // node, parameter services, /diagnostics
+//! let mut js = shell.publisher(&fjr_ros::catalogue::JOINT_STATES)?; // name, type, QoS
+//! shell.start();                                          // parameter services answer from here
+//! js.publish(fjr_msgs::JointState::default());
+//! shell.stop_services().await;
+//! drop((js, shell));                                      // endpoints before the node
 //! # Ok(()) }
 //! ```
 #![warn(missing_docs)]
 
+pub mod catalogue;
 pub mod cli;
 pub mod context;
 pub mod isolation;
@@ -44,16 +51,6 @@ pub mod param_server;
 pub mod params_bridge;
 pub mod resilient;
 pub mod ros_args;
+pub mod shell;
 pub mod sim_clock;
 pub mod topics;
-
-/// Ends a node cleanly: stops its parameter services (their endpoints go first), then drops the
-/// node with its endpoints. ros2-client and RustDDS log errors for any other order.
-///
-/// fjr's nodes run no ros2-client `Spinner` (see [`param_server`] for why); what a spinner would
-/// give them besides the parameter services (sim time from a wrongly typed `/clock`, matched-count
-/// events) they do not use.
-pub async fn shutdown_node<N>(node: N, serving: param_server::ServingHandle) {
-    serving.stop().await;
-    drop(node);
-}

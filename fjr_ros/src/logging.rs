@@ -68,6 +68,40 @@ pub fn log_rejected(what: &str, e: &dyn std::fmt::Display, count: u64) {
     }
 }
 
+/// Log lines of one node: each starts with the node's fully qualified name, as rclcpp's
+/// `[node]` prefix.
+#[derive(Debug, Clone)]
+pub struct NodeLog {
+    name: String,
+}
+
+impl NodeLog {
+    /// Lines for the node `fqn`.
+    pub fn new(fqn: impl Into<String>) -> Self {
+        Self { name: fqn.into() }
+    }
+
+    /// The node's fully qualified name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// `fqn: msg` at info level.
+    pub fn info(&self, msg: std::fmt::Arguments<'_>) {
+        log::info!("{}: {msg}", self.name);
+    }
+
+    /// `fqn: msg` at warn level.
+    pub fn warn(&self, msg: std::fmt::Arguments<'_>) {
+        log::warn!("{}: {msg}", self.name);
+    }
+
+    /// `fqn: msg` at error level.
+    pub fn error(&self, msg: std::fmt::Arguments<'_>) {
+        log::error!("{}: {msg}", self.name);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::filter_spec;

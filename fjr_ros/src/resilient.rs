@@ -61,13 +61,43 @@ impl std::iter::Sum for PublisherHealth {
     }
 }
 
+/// Something that owns DDS writers which a stall can leave to be replaced: a
+/// [`ResilientPublisher`], or a type built on one. A node lists its publishers as `&mut dyn
+/// Repair` for [`crate::shell::NodeShell::repair`] (once per loop period) and for summing health.
+pub trait Repair {
+    /// Replaces the writer if the last publish found it stalled (needs the node, to create it).
+    fn repair(&mut self, node: &mut Node);
+    /// Samples refused and writers replaced so far.
+    fn health(&self) -> PublisherHealth;
+}
+
+/// An optional publisher (a topic only some configurations have).
+impl<R: Repair> Repair for Option<R> {
+    fn repair(&mut self, node: &mut Node) {
+        if let Some(r) = self {
+            r.repair(node)
+        }
+    }
+
+    fn health(&self) -> PublisherHealth {
+        self.as_ref().map(R::health).unwrap_or_default()
+    }
+}
+
 /// A publisher that replaces its DDS writer when a stuck reader has stalled it (see the module
-/// documentation). Publishing needs the node, to create the replacement.
+/// documentation).
+///
+/// Publishing does not need the node: a refusal only marks the writer as stalled (and, on a
+/// latched topic, keeps the refused sample); [`Repair::repair`], which the node's loop calls once
+/// per period with the node, creates the replacement and sends the kept sample. Samples published
+/// in between are refused and counted like the first: the writer they would go to is blocked.
 pub struct ResilientPublisher<T: RosMessage + Serialize> {
     publisher: Publisher<T>,
     topic: String,
     qos: QosProfile,
     latched: bool,
+    stalled: bool,
+    pending: Option<T>,
     health: PublisherHealth,
 }
 
@@ -85,20 +115,38 @@ impl<T: RosMessage + Serialize> ResilientPublisher<T> {
             topic: abs,
             qos: qos.clone(),
             latched: qos.durability == Durability::TransientLocal,
+            stalled: false,
+            pending: None,
             health: PublisherHealth::default(),
         })
     }
 
-    /// Publishes `msg` without blocking; false when the sample was refused. A refusal replaces
-    /// the writer; on a latched (transient-local) topic the refused sample then goes into the
-    /// new writer, so late joiners still get the last value.
-    pub fn publish(&mut self, node: &mut Node, msg: T) -> bool {
+    /// The resolved topic name.
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+
+    /// Publishes `msg` without blocking; false when the sample was refused. A refusal by a full
+    /// window marks the writer for replacement at the next [`Repair::repair`]; on a latched
+    /// (transient-local) topic the newest refused sample then goes into the new writer, so late
+    /// joiners still get the last value.
+    pub fn publish(&mut self, msg: T) -> bool {
+        if self.stalled {
+            self.health.failed += 1;
+            if self.latched {
+                self.pending = Some(msg);
+            }
+            return false;
+        }
         match self.publisher.publish(msg) {
             Ok(()) => true,
             Err(WriteError::WouldBlock { data }) => {
                 self.health.failed += 1;
-                self.rebuild(node);
-                self.latched && self.publisher.publish(data).is_ok()
+                self.stalled = true;
+                if self.latched {
+                    self.pending = Some(data);
+                }
+                false
             }
             Err(e) => {
                 // not back-pressure (serialisation, a dead DDS thread): rebuilding would not help
@@ -111,11 +159,17 @@ impl<T: RosMessage + Serialize> ResilientPublisher<T> {
             }
         }
     }
+}
 
-    fn rebuild(&mut self, node: &mut Node) {
+impl<T: RosMessage + Serialize> Repair for ResilientPublisher<T> {
+    fn repair(&mut self, node: &mut Node) {
+        if !self.stalled {
+            return;
+        }
         match topics::publisher_abs(node, &self.topic, &self.qos) {
             Ok(p) => {
                 self.publisher = p;
+                self.stalled = false;
                 self.health.rebuilds += 1;
                 log::warn!(
                     "{}: DDS refused a sample (8192 outstanding: a matched reader stopped \
@@ -123,13 +177,18 @@ impl<T: RosMessage + Serialize> ResilientPublisher<T> {
                     self.topic,
                     self.health.rebuilds
                 );
+                if let Some(m) = self.pending.take() {
+                    if self.publisher.publish(m).is_err() {
+                        self.health.failed += 1;
+                    }
+                }
             }
+            // stays stalled: the next repair tries again
             Err(e) => log::error!("{}: replacing a stalled writer failed: {e}", self.topic),
         }
     }
 
-    /// Samples refused and writers replaced so far.
-    pub fn health(&self) -> PublisherHealth {
+    fn health(&self) -> PublisherHealth {
         self.health
     }
 }

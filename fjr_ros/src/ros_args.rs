@@ -100,6 +100,12 @@ fn split_node_prefix(lhs: &str) -> (Option<&str>, &str) {
     }
 }
 
+/// The value of `flag`: the next argument, or [`RosArgsError::MissingValue`] when `flag` was last.
+fn value_of(args: &mut impl Iterator<Item = String>, flag: &str) -> Result<String, RosArgsError> {
+    args.next()
+        .ok_or_else(|| RosArgsError::MissingValue(flag.to_owned()))
+}
+
 fn invalid(flag: &str, value: &str, reason: impl Into<String>) -> RosArgsError {
     RosArgsError::Invalid {
         flag: flag.into(),
@@ -147,9 +153,7 @@ impl RosArgs {
                 "--" => in_ros = false,
                 "--ros-args" => {} // a new block while in one: harmless, as in rcl
                 "-p" | "--param" => {
-                    let v = it
-                        .next()
-                        .ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
+                    let v = value_of(&mut it, &arg)?;
                     let (name, value) = split_assign(&v).ok_or_else(|| RosArgsError::NoAssign {
                         flag: arg.clone(),
                         value: v.clone(),
@@ -164,15 +168,11 @@ impl RosArgs {
                         .push((name.to_owned(), value.to_owned()));
                 }
                 "--params-file" => {
-                    let v = it
-                        .next()
-                        .ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
+                    let v = value_of(&mut it, &arg)?;
                     out.params_files.push(PathBuf::from(v));
                 }
                 "-r" | "--remap" => {
-                    let v = it
-                        .next()
-                        .ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
+                    let v = value_of(&mut it, &arg)?;
                     let (lhs, to) = split_assign(&v).ok_or_else(|| RosArgsError::NoAssign {
                         flag: arg.clone(),
                         value: v.clone(),
@@ -215,16 +215,12 @@ impl RosArgs {
                     }
                 }
                 "--log-level" => {
-                    let v = it
-                        .next()
-                        .ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
+                    let v = value_of(&mut it, &arg)?;
                     out.log_levels.push(v);
                 }
                 f if VALUELESS_FLAGS.contains(&f) => out.other_ros_flags.push(arg),
                 f if VALUED_IGNORED_FLAGS.contains(&f) => {
-                    let v = it
-                        .next()
-                        .ok_or_else(|| RosArgsError::MissingValue(arg.clone()))?;
+                    let v = value_of(&mut it, &arg)?;
                     out.other_ros_flags.push(arg);
                     out.other_ros_flags.push(v);
                 }
@@ -395,10 +391,20 @@ mod tests {
             parse("prog --ros-args -r").unwrap_err(),
             RosArgsError::MissingValue("-r".into())
         );
-        assert_eq!(
-            parse("prog --ros-args --params-file").unwrap_err(),
-            RosArgsError::MissingValue("--params-file".into())
-        );
+        for flag in [
+            "-p",
+            "--param",
+            "--params-file",
+            "-r",
+            "--remap",
+            "--log-level",
+            "-e",
+            "--log-file-name",
+        ] {
+            let e = parse(&format!("prog --ros-args {flag}")).unwrap_err();
+            assert_eq!(e, RosArgsError::MissingValue(flag.into()));
+            assert_eq!(e.to_string(), format!("--ros-args: '{flag}' needs a value"));
+        }
         assert!(matches!(
             parse("prog --ros-args -r a:=").unwrap_err(),
             RosArgsError::Invalid { .. }

@@ -10,14 +10,11 @@ use fjr_msgs::{Clock, Time};
 use ros2_client::{Node, Subscription};
 
 use crate::{
-    context::{clock_publisher_qos, clock_qos},
+    catalogue,
     names::NodeIdentity,
-    resilient::{PublisherHealth, ResilientPublisher},
-    topics::{self, TopicError},
+    resilient::{PublisherHealth, Repair, ResilientPublisher},
+    topics::TopicError,
 };
-
-/// The topic name (absolute; still subject to remapping through [`NodeIdentity`]).
-pub const CLOCK_TOPIC: &str = "/clock";
 
 /// Publishes simulated time on `/clock`, through a [`ResilientPublisher`] (a suspended reader
 /// must not stop the clock).
@@ -26,20 +23,25 @@ pub struct ClockPublisher {
 }
 
 impl ClockPublisher {
-    /// A `/clock` publisher (after `id`'s remapping) with [`clock_publisher_qos`].
+    /// A `/clock` publisher (after `id`'s remapping) with the catalogue's offered QoS ([`crate::context::clock_publisher_qos`]).
     pub fn new(node: &mut Node, id: &NodeIdentity) -> Result<Self, TopicError> {
         Ok(ClockPublisher {
-            publisher: ResilientPublisher::new(node, id, CLOCK_TOPIC, &clock_publisher_qos())?,
+            publisher: catalogue::CLOCK.resilient_publisher(node, id)?,
         })
     }
 
     /// Publishes `t` without blocking; false when the sample was refused.
-    pub fn publish(&mut self, node: &mut Node, t: Time) -> bool {
-        self.publisher.publish(node, Clock { clock: t })
+    pub fn publish(&mut self, t: Time) -> bool {
+        self.publisher.publish(Clock { clock: t })
+    }
+}
+
+impl Repair for ClockPublisher {
+    fn repair(&mut self, node: &mut Node) {
+        self.publisher.repair(node)
     }
 
-    /// Samples refused and writers replaced so far.
-    pub fn health(&self) -> PublisherHealth {
+    fn health(&self) -> PublisherHealth {
         self.publisher.health()
     }
 }
@@ -51,11 +53,11 @@ pub struct ClockFollower {
 }
 
 impl ClockFollower {
-    /// A `/clock` subscription (after `id`'s remapping) with [`clock_qos`] (best-effort depth 1,
+    /// A `/clock` subscription (after `id`'s remapping) with [`crate::context::clock_qos`] (best-effort depth 1,
     /// like rclcpp/rclpy, so it hears both best-effort and reliable clock sources).
     pub fn new(node: &mut Node, id: &NodeIdentity) -> Result<Self, TopicError> {
         Ok(ClockFollower {
-            subscription: topics::subscription(node, id, CLOCK_TOPIC, &clock_qos())?,
+            subscription: catalogue::CLOCK.subscription(node, id)?,
             latest: None,
         })
     }

@@ -106,9 +106,18 @@ pub fn subscription<T: RosMessage + DeserializeOwned + 'static>(
     subscription_abs(node, &abs, qos)
 }
 
-/// Takes every pending message of `sub` without blocking and hands each to `on`, converted and
-/// validated by `convert`, or with the reason it was refused (an unreadable sample counts as
-/// refused too). A loop that must never wait drains its inputs this way once per period.
+/// One received sample, converted and validated by `convert`, or why it was refused (an unreadable
+/// sample counts as refused too).
+pub fn accept<M, T, E: std::fmt::Display>(
+    sample: ros2_client::ReadResult<(M, ros2_client::MessageInfo)>,
+    convert: impl FnOnce(&M) -> Result<T, E>,
+) -> Result<T, String> {
+    let (m, _) = sample.map_err(|e| format!("unreadable sample: {e:?}"))?;
+    convert(&m).map_err(|e| e.to_string())
+}
+
+/// Takes every pending message of `sub` without blocking and hands each to `on`, as [`accept`]
+/// gives it. A loop that must never wait drains its inputs this way once per period.
 pub fn take_all<M: 'static + DeserializeOwned, T, E: std::fmt::Display>(
     sub: &Subscription<M>,
     convert: impl Fn(&M) -> Result<T, E>,
@@ -116,9 +125,9 @@ pub fn take_all<M: 'static + DeserializeOwned, T, E: std::fmt::Display>(
 ) {
     loop {
         match sub.take() {
-            Ok(Some((m, _))) => on(convert(&m).map_err(|e| e.to_string())),
+            Ok(Some(sample)) => on(accept(Ok(sample), &convert)),
             Ok(None) => break,
-            Err(e) => on(Err(format!("unreadable sample: {e:?}"))),
+            Err(e) => on(accept::<M, T, E>(Err(e), &convert)),
         }
     }
 }

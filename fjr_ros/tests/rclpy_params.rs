@@ -7,14 +7,11 @@ use std::{path::PathBuf, process::Command};
 use fjr_core::params::{DefaultValue, ParamError, ParamSet, ParamSpec, ParamType, Rule};
 use fjr_ros::{
     context::create_context_in_domain,
-    isolation::isolate_or_reexec,
     names::NodeIdentity,
     param_server::{node_options, ParamServer, ParamStore},
     ros_args::RosArgs,
 };
 use serde_json::{json, Value};
-
-const DOMAIN: u16 = 46;
 
 static SPECS: &[ParamSpec] = &[
     ParamSpec {
@@ -64,16 +61,16 @@ fn python() -> PathBuf {
 
 #[test]
 fn rclpy_sets_gets_describes_and_is_refused_with_reasons() {
-    if !isolate_or_reexec("rclpy_sets_gets_describes_and_is_refused_with_reasons") {
+    let Some(iso) = fjr_ros::isolated!() else {
         return;
-    }
+    };
     let probe = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/rclpy_params_probe.py");
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
         .unwrap();
-    let ctx = create_context_in_domain(DOMAIN).unwrap();
+    let ctx = create_context_in_domain(iso.domain).unwrap();
     let args = RosArgs::parse(["t", "--ros-args", "-r", "__ns:=/fjr_params"]).unwrap();
     let id = NodeIdentity::from_args(&args, "param_node", "/").unwrap();
     let (store, live, changes) =
@@ -88,7 +85,7 @@ fn rclpy_sets_gets_describes_and_is_refused_with_reasons() {
 
     let out = Command::new(python())
         .arg(&probe)
-        .env("ROS_DOMAIN_ID", DOMAIN.to_string())
+        .env("ROS_DOMAIN_ID", iso.domain.to_string())
         .output()
         .unwrap();
     assert!(
@@ -169,6 +166,7 @@ fn rclpy_sets_gets_describes_and_is_refused_with_reasons() {
     );
     assert_eq!(live.snapshot().f64("gain"), 3.0);
 
-    rt.block_on(fjr_ros::shutdown_node(node, serving));
+    rt.block_on(serving.stop()); // the services' endpoints before their node
+    drop(node);
     rt.shutdown_timeout(std::time::Duration::from_secs(1));
 }

@@ -24,15 +24,12 @@ use common::*;
 use fjr_msgs::{JointState, StringMsg, WrenchStamped};
 use fjr_ros::{
     context::{create_context_in_domain, latched_qos, state_qos},
-    isolation::isolate_or_reexec,
     names::NodeIdentity,
     ros_args::RosArgs,
     sim_clock::ClockPublisher,
     topics,
 };
 use serde_json::Value;
-
-const DOMAIN: u16 = 47;
 
 fn python() -> PathBuf {
     let p = std::env::var_os("FJR_PYTHON")
@@ -48,13 +45,13 @@ fn python() -> PathBuf {
 
 #[test]
 fn rclpy_wire_format() {
-    if !isolate_or_reexec("rclpy_wire_format") {
+    let Some(iso) = fjr_ros::isolated!() else {
         return;
-    }
+    };
     let python = python();
     let probe = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/rclpy_probe.py");
 
-    let ctx = create_context_in_domain(DOMAIN).unwrap();
+    let ctx = create_context_in_domain(iso.domain).unwrap();
     let args = RosArgs::parse(["test", "--ros-args", "-r", "__ns:=/fjr_wire"]).unwrap();
     let id = NodeIdentity::from_args(&args, "wire_rust", "/").unwrap();
     let mut node = ctx
@@ -84,7 +81,7 @@ fn rclpy_wire_format() {
 
     let mut child = Command::new(&python)
         .arg(&probe)
-        .env("ROS_DOMAIN_ID", DOMAIN.to_string())
+        .env("ROS_DOMAIN_ID", iso.domain.to_string())
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -116,7 +113,7 @@ fn rclpy_wire_format() {
         let _ = w_pub.publish(sample_wrench());
         let _ = terms_pub.publish(sample_terms());
         let _ = diag_pub.publish(sample_diagnostics());
-        clock_pub.publish(&mut node, sample_clock().clock);
+        clock_pub.publish(sample_clock().clock);
         while let Ok(Some((m, _))) = w_sub.take() {
             got_w.get_or_insert(m);
         }

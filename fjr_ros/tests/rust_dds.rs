@@ -9,7 +9,6 @@ use common::*;
 use fjr_msgs::{DiagnosticArray, Float64MultiArray, JointState, StringMsg, WrenchStamped};
 use fjr_ros::{
     context::{create_context, create_context_in_domain, latched_qos, state_qos},
-    isolation::isolate_or_reexec,
     names::NodeIdentity,
     ros_args::RosArgs,
     sim_clock::{ClockFollower, ClockPublisher},
@@ -35,9 +34,9 @@ fn take_within<T: serde::de::DeserializeOwned + 'static>(
 
 #[test]
 fn all_types_and_latch_between_two_contexts() {
-    if !isolate_or_reexec("all_types_and_latch_between_two_contexts") {
+    let Some(iso) = fjr_ros::isolated!() else {
         return;
-    }
+    };
     let t = Duration::from_secs(20);
     let args = RosArgs::parse([
         "t",
@@ -48,8 +47,8 @@ fn all_types_and_latch_between_two_contexts() {
         "state:=/remapped/state",
     ])
     .unwrap();
-    let ctx_a = create_context_in_domain(48).unwrap();
-    let ctx_b = create_context_in_domain(48).unwrap();
+    let ctx_a = create_context_in_domain(iso.domain).unwrap();
+    let ctx_b = create_context_in_domain(iso.domain).unwrap();
     let id_a = NodeIdentity::from_args(&args, "a", "/").unwrap();
     let id_b = NodeIdentity::from_args(&args, "b", "/").unwrap();
     let mut a = ctx_a
@@ -104,7 +103,7 @@ fn all_types_and_latch_between_two_contexts() {
     let mut follower = ClockFollower::new(&mut b, &id_b).unwrap();
     let end = Instant::now() + t;
     while follower.poll().is_none() && Instant::now() < end {
-        assert!(clock_pub.publish(&mut a, sample_clock().clock));
+        assert!(clock_pub.publish(sample_clock().clock));
         std::thread::sleep(Duration::from_millis(20));
     }
     assert_eq!(follower.latest(), Some(sample_clock().clock));
@@ -112,9 +111,9 @@ fn all_types_and_latch_between_two_contexts() {
 
 #[test]
 fn ros_domain_id_is_honoured() {
-    if !isolate_or_reexec("ros_domain_id_is_honoured") {
+    let Some(iso) = fjr_ros::isolated!() else {
         return;
-    }
+    };
     // Single-threaded child: changing the environment is safe here.
     std::env::set_var("ROS_DOMAIN_ID", "abc");
     let e = create_context()
@@ -126,13 +125,13 @@ fn ros_domain_id_is_honoured() {
     );
     std::env::set_var("ROS_DOMAIN_ID", "233");
     assert!(create_context().is_err());
-    std::env::set_var("ROS_DOMAIN_ID", "49");
+    std::env::set_var("ROS_DOMAIN_ID", iso.domain.to_string());
     let ctx = create_context().unwrap();
-    assert_eq!(ctx.domain_id(), 49);
+    assert_eq!(ctx.domain_id(), iso.domain);
     std::env::set_var("ROS_DOMAIN_ID", "");
     assert_eq!(create_context().unwrap().domain_id(), 0);
 
-    // Domains are separate: a subscriber in 50 hears nothing from 49.
+    // Domains are separate: a subscriber in another domain hears nothing.
     let id = NodeIdentity::from_args(&RosArgs::default(), "p", "/").unwrap();
     let mut p = ctx
         .new_node(
@@ -140,7 +139,7 @@ fn ros_domain_id_is_honoured() {
             NodeOptions::new().enable_rosout(false),
         )
         .unwrap();
-    let other = create_context_in_domain(50).unwrap();
+    let other = create_context_in_domain(iso.second_domain()).unwrap();
     let id2 = NodeIdentity::from_args(&RosArgs::default(), "s", "/").unwrap();
     let mut s = other
         .new_node(
@@ -148,7 +147,7 @@ fn ros_domain_id_is_honoured() {
             NodeOptions::new().enable_rosout(false),
         )
         .unwrap();
-    let same = create_context_in_domain(49).unwrap();
+    let same = create_context_in_domain(iso.domain).unwrap();
     let id3 = NodeIdentity::from_args(&RosArgs::default(), "s3", "/").unwrap();
     let mut s3 = same
         .new_node(

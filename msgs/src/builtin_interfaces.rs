@@ -21,7 +21,15 @@ pub struct Time {
     pub nanosec: u32,
 }
 
-ros_message!(Time, TIME, "builtin_interfaces", "Time");
+ros_message!(
+    Time,
+    TIME,
+    "builtin_interfaces",
+    "Time",
+    text: "int32 sec\nuint32 nanosec\n",
+    uses: [],
+    hash: "RIHS01_b106235e25a4c5ed35098aa0a61a3ee9c9b18d197f398b0e4206cea9acf9c197",
+);
 
 /// Splits a signed nanosecond count into (floored seconds, nanoseconds in 0..10⁹), saturating
 /// seconds to the `i32` range.
@@ -103,7 +111,15 @@ pub struct Duration {
     pub nanosec: u32,
 }
 
-ros_message!(Duration, DURATION, "builtin_interfaces", "Duration");
+ros_message!(
+    Duration,
+    DURATION,
+    "builtin_interfaces",
+    "Duration",
+    text: "int32 sec\nuint32 nanosec\n",
+    uses: [],
+    hash: "RIHS01_e8d009f659816f758b75334ee1a9ca5b5c0b859843261f14c7f937349599d93b",
+);
 
 impl Duration {
     /// From seconds as `f64`, rounded to the nearest nanosecond (NaN → zero, saturating).

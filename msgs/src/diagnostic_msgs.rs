@@ -13,7 +13,15 @@ pub struct KeyValue {
     pub value: String,
 }
 
-ros_message!(KeyValue, KEY_VALUE, "diagnostic_msgs", "KeyValue");
+ros_message!(
+    KeyValue,
+    KEY_VALUE,
+    "diagnostic_msgs",
+    "KeyValue",
+    text: "string key\nstring value\n",
+    uses: [],
+    hash: "RIHS01_d68081eaa540288c5440753baecef0c4e16e81a5f78ad68902ded5100413bb42",
+);
 
 impl KeyValue {
     /// A key/value pair.
@@ -45,7 +53,10 @@ ros_message!(
     DiagnosticStatus,
     DIAGNOSTIC_STATUS,
     "diagnostic_msgs",
-    "DiagnosticStatus"
+    "DiagnosticStatus",
+    text: "byte OK=0\nbyte WARN=1\nbyte ERROR=2\nbyte STALE=3\nbyte level\nstring name\nstring message\nstring hardware_id\ndiagnostic_msgs/KeyValue[] values\n",
+    uses: [KeyValue],
+    hash: "RIHS01_b0e3e692ea2d54a8af2f4ef1930e81556a2db55216b771f8a7d2724ed47bf0e4",
 );
 
 impl DiagnosticStatus {
@@ -72,7 +83,10 @@ ros_message!(
     DiagnosticArray,
     DIAGNOSTIC_ARRAY,
     "diagnostic_msgs",
-    "DiagnosticArray"
+    "DiagnosticArray",
+    text: "std_msgs/Header header\ndiagnostic_msgs/DiagnosticStatus[] status\n",
+    uses: [Header, DiagnosticStatus],
+    hash: "RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e",
 );
 
 #[cfg(test)]

@@ -15,7 +15,15 @@ pub struct Vector3 {
     pub z: f64,
 }
 
-ros_message!(Vector3, VECTOR3, "geometry_msgs", "Vector3");
+ros_message!(
+    Vector3,
+    VECTOR3,
+    "geometry_msgs",
+    "Vector3",
+    text: "float64 x\nfloat64 y\nfloat64 z\n",
+    uses: [],
+    hash: "RIHS01_cc12fe83e4c02719f1ce8070bfd14aecd40f75a96696a67a2a1f37f7dbb0765d",
+);
 
 impl Vector3 {
     /// `(x, y, z)`.
@@ -33,7 +41,15 @@ pub struct Wrench {
     pub torque: Vector3,
 }
 
-ros_message!(Wrench, WRENCH, "geometry_msgs", "Wrench");
+ros_message!(
+    Wrench,
+    WRENCH,
+    "geometry_msgs",
+    "Wrench",
+    text: "geometry_msgs/Vector3 force\ngeometry_msgs/Vector3 torque\n",
+    uses: [Vector3],
+    hash: "RIHS01_018e8519d57c16adbe97c9fe1460ef21fec7e31bc541de3d653a35895677ce52",
+);
 
 /// `geometry_msgs/msg/WrenchStamped`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -48,7 +64,10 @@ ros_message!(
     WrenchStamped,
     WRENCH_STAMPED,
     "geometry_msgs",
-    "WrenchStamped"
+    "WrenchStamped",
+    text: "std_msgs/Header header\ngeometry_msgs/Wrench wrench\n",
+    uses: [Header, Wrench],
+    hash: "RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77",
 );
 
 #[cfg(test)]

@@ -8,10 +8,12 @@
 //!
 //! The crate does not depend on ros2-client: each type carries its ROS package and type name
 //! through [`RosMessage`], which the transport layer turns into
-//! `ros2_client::MessageTypeName::new(T::PACKAGE, T::NAME)`.
+//! `ros2_client::MessageTypeName::new(T::PACKAGE, T::NAME)`, and its `.msg` definition and Jazzy
+//! type hash ([`RosMessage::DEFINITION`], see [`definition`]), which a bag writer stores.
 //!
 //! | module | types |
 //! |---|---|
+//! | [`definition`] | [`MessageDefinition`]: `.msg` text, dependencies, RIHS01 type hash |
 //! | [`builtin_interfaces`] | [`Time`], [`Duration`] |
 //! | [`std_msgs`] | [`Header`], [`StringMsg`], [`MultiArrayDimension`], [`MultiArrayLayout`], [`Float64MultiArray`] (+ [labelled layout](std_msgs::Float64MultiArray::labelled)) |
 //! | [`sensor_msgs`] | [`JointState`] |
@@ -22,6 +24,7 @@
 
 pub mod builtin_interfaces;
 pub mod convert;
+pub mod definition;
 pub mod diagnostic_msgs;
 pub mod geometry_msgs;
 pub mod rosgraph_msgs;
@@ -29,6 +32,7 @@ pub mod sensor_msgs;
 pub mod std_msgs;
 
 pub use builtin_interfaces::{Duration, Time};
+pub use definition::MessageDefinition;
 pub use diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 pub use geometry_msgs::{Vector3, Wrench, WrenchStamped};
 pub use rosgraph_msgs::Clock;
@@ -44,6 +48,8 @@ pub trait RosMessage {
     const PACKAGE: &'static str;
     /// Type name inside the package's `msg/` folder, e.g. `"JointState"`.
     const NAME: &'static str;
+    /// Its `.msg` definition, dependencies and Jazzy type hash.
+    const DEFINITION: &'static MessageDefinition;
 
     /// The name as ROS tools print it, e.g. `sensor_msgs/msg/JointState`.
     fn ros_type_name() -> String {
@@ -51,12 +57,22 @@ pub trait RosMessage {
     }
 }
 
-/// Implements [`RosMessage`] and a `(package, name)` constant for a message type.
+/// Implements [`RosMessage`] and a `(package, name)` constant for a message type:
+/// `ros_message!(Type, CONST, "pkg", "Name", text: ".msg text", uses: [FieldType, ..], hash: "RIHS01_..")`,
+/// `uses` listing the message types of its fields in field order.
 macro_rules! ros_message {
-    ($ty:ty, $konst:ident, $pkg:literal, $name:literal) => {
+    ($ty:ty, $konst:ident, $pkg:literal, $name:literal,
+     text: $text:expr, uses: [$($dep:ty),* $(,)?], hash: $hash:literal $(,)?) => {
         impl $crate::RosMessage for $ty {
             const PACKAGE: &'static str = $pkg;
             const NAME: &'static str = $name;
+            const DEFINITION: &'static $crate::MessageDefinition = &$crate::MessageDefinition {
+                package: $pkg,
+                name: $name,
+                text: $text,
+                uses: &[$(<$dep as $crate::RosMessage>::DEFINITION),*],
+                type_hash: $hash,
+            };
         }
         #[doc = concat!("`(package, type)` of `", $pkg, "/msg/", $name, "`.")]
         pub const $konst: (&str, &str) = ($pkg, $name);

@@ -12,4 +12,12 @@ pub struct Clock {
     pub clock: Time,
 }
 
-ros_message!(Clock, CLOCK, "rosgraph_msgs", "Clock");
+ros_message!(
+    Clock,
+    CLOCK,
+    "rosgraph_msgs",
+    "Clock",
+    text: "builtin_interfaces/Time clock\n",
+    uses: [Time],
+    hash: "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564",
+);

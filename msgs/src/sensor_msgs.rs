@@ -20,7 +20,15 @@ pub struct JointState {
     pub effort: Vec<f64>,
 }
 
-ros_message!(JointState, JOINT_STATE, "sensor_msgs", "JointState");
+ros_message!(
+    JointState,
+    JOINT_STATE,
+    "sensor_msgs",
+    "JointState",
+    text: "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n",
+    uses: [Header],
+    hash: "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
+);
 
 #[cfg(test)]
 mod tests {

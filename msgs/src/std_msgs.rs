@@ -13,7 +13,15 @@ pub struct Header {
     pub frame_id: String,
 }
 
-ros_message!(Header, HEADER, "std_msgs", "Header");
+ros_message!(
+    Header,
+    HEADER,
+    "std_msgs",
+    "Header",
+    text: "builtin_interfaces/Time stamp\nstring frame_id\n",
+    uses: [Time],
+    hash: "RIHS01_f49fb3ae2cf070f793645ff749683ac6b06203e41c891e17701b1cb597ce6a01",
+);
 
 impl Header {
     /// A header with the given stamp and frame.
@@ -32,7 +40,15 @@ pub struct StringMsg {
     pub data: String,
 }
 
-ros_message!(StringMsg, STRING, "std_msgs", "String");
+ros_message!(
+    StringMsg,
+    STRING,
+    "std_msgs",
+    "String",
+    text: "string data\n",
+    uses: [],
+    hash: "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
+);
 
 impl From<&str> for StringMsg {
     fn from(s: &str) -> Self {
@@ -55,7 +71,10 @@ ros_message!(
     MultiArrayDimension,
     MULTI_ARRAY_DIMENSION,
     "std_msgs",
-    "MultiArrayDimension"
+    "MultiArrayDimension",
+    text: "string label\nuint32 size\nuint32 stride\n",
+    uses: [],
+    hash: "RIHS01_5e773a60a4c7fc8a54985f307c7837aa2994252a126c301957a24e31282c9cbe",
 );
 
 /// `std_msgs/msg/MultiArrayLayout`.
@@ -71,7 +90,10 @@ ros_message!(
     MultiArrayLayout,
     MULTI_ARRAY_LAYOUT,
     "std_msgs",
-    "MultiArrayLayout"
+    "MultiArrayLayout",
+    text: "std_msgs/MultiArrayDimension[] dim\nuint32 data_offset\n",
+    uses: [MultiArrayDimension],
+    hash: "RIHS01_4c66e6f78e740ac103a94cf63259f968e48c617e7699e829b63c21a5cb50dac6",
 );
 
 /// `std_msgs/msg/Float64MultiArray`.
@@ -87,7 +109,10 @@ ros_message!(
     Float64MultiArray,
     FLOAT64_MULTI_ARRAY,
     "std_msgs",
-    "Float64MultiArray"
+    "Float64MultiArray",
+    text: "std_msgs/MultiArrayLayout layout\nfloat64[] data\n",
+    uses: [MultiArrayLayout],
+    hash: "RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f",
 );
 
 /// Why a [`Float64MultiArray`] does not follow the labelled convention.

@@ -1,5 +1,5 @@
-//! PNG plot of a run: what the paper's Figs.3–6 show (link positions against q_d, ω with ‖f_e‖,
-//! motor torque, observer error).
+//! The PNG plot of a run: what the paper's Figs.3–6 show (link positions against q_d, ω with
+//! ‖f_e‖, motor torque, observer error), drawn with plotters.
 
 use anyhow::{anyhow, Context, Result};
 use fjr_core::sim::Sample;
@@ -70,14 +70,14 @@ fn panel(
         .x_label_area_size(34)
         .y_label_area_size(62)
         .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
-        .map_err(|e| anyhow!("plot: {e}"))?;
+        .context("plot")?;
     chart
         .configure_mesh()
         .x_desc("t [s]")
         .y_desc(y_label)
         .label_style(("sans-serif", 14))
         .draw()
-        .map_err(|e| anyhow!("plot: {e}"))?;
+        .context("plot")?;
     // Decimate to at most ~4000 points per series: a 12 s run at 1 kHz has 12000.
     let stride = (samples.len() / 4000).max(1);
     for (name, color, f) in &series {
@@ -87,7 +87,7 @@ fn panel(
                 samples.iter().step_by(stride).map(|s| (s.t, f(s))),
                 color.stroke_width(2),
             ))
-            .map_err(|e| anyhow!("plot: {e}"))?
+            .context("plot")?
             .label(*name)
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
@@ -102,7 +102,7 @@ fn panel(
             .collect();
         chart
             .draw_series(DashedLineSeries::new(pts, 6, 4, color.stroke_width(1)))
-            .map_err(|e| anyhow!("plot: {e}"))?
+            .context("plot")?
             .label(*name)
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(1))
@@ -115,7 +115,7 @@ fn panel(
         .border_style(BLACK)
         .label_font(("sans-serif", 14))
         .draw()
-        .map_err(|e| anyhow!("plot: {e}"))?;
+        .context("plot")?;
     Ok(())
 }
 
@@ -129,10 +129,8 @@ pub fn plot_run(
 ) -> Result<()> {
     register_font()?;
     let root = BitMapBackend::new(path, (1400, 1000)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
-    let root = root
-        .titled(title, ("sans-serif", 24))
-        .map_err(|e| anyhow!("plot: {e}"))?;
+    root.fill(&WHITE).context("plot")?;
+    let root = root.titled(title, ("sans-serif", 24)).context("plot")?;
     let areas = root.split_evenly((2, 2));
     let c1 = RGBColor(31, 119, 180);
     let c2 = RGBColor(214, 39, 40);

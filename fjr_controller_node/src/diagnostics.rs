@@ -1,0 +1,182 @@
+//! The controller's `/diagnostics` status, built from plain values (no transport, no clock).
+
+use crate::logic::Counters;
+use fjr_core::config::CONTROLLER_NODE;
+use fjr_core::controller::Mode;
+use fjr_msgs::{DiagnosticStatus, KeyValue};
+use fjr_ros::resilient::PublisherHealth;
+
+/// Time spent publishing one answer, over the node's life (mean) and one window (max).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PublishTimes {
+    sum: f64,
+    n: u64,
+    window_max: f64,
+}
+
+impl PublishTimes {
+    /// One answer took `secs` to publish.
+    pub fn record(&mut self, secs: f64) {
+        self.sum += secs;
+        self.n += 1;
+        self.window_max = self.window_max.max(secs);
+    }
+
+    /// Mean over every answer \[s\] (0 before the first).
+    pub fn mean(&self) -> f64 {
+        if self.n > 0 {
+            self.sum / self.n as f64
+        } else {
+            0.0
+        }
+    }
+
+    /// Largest since the last [`PublishTimes::new_window`] \[s\].
+    pub fn window_max(&self) -> f64 {
+        self.window_max
+    }
+
+    /// Starts a new window for the maximum.
+    pub fn new_window(&mut self) {
+        self.window_max = 0.0;
+    }
+}
+
+/// Everything one controller status reports.
+#[derive(Debug, Clone, Copy)]
+pub struct ControllerReport<'a> {
+    /// Control law (its parameter spelling).
+    pub law: &'a str,
+    /// Current mode (none before the first answer).
+    pub mode: Option<Mode>,
+    /// Current ω.
+    pub omega: f64,
+    /// States are stale: not commanding.
+    pub stale: bool,
+    /// Counters.
+    pub counters: Counters,
+    /// Refused samples and replaced writers.
+    pub publishers: PublisherHealth,
+    /// Publish times.
+    pub publish_times: &'a PublishTimes,
+}
+
+/// The controller's status: ERROR while states are stale, WARN before the first answer or after
+/// rejected messages, OK otherwise.
+pub fn status(r: &ControllerReport<'_>, hardware_id: String) -> DiagnosticStatus {
+    let c = &r.counters;
+    let level = if r.stale {
+        DiagnosticStatus::ERROR
+    } else if c.answered == 0 || c.rejected > 0 {
+        DiagnosticStatus::WARN
+    } else {
+        DiagnosticStatus::OK
+    };
+    let mode = r.mode.map_or("-", |m| m.as_str());
+    let message = if r.stale {
+        "states stale: not commanding".to_string()
+    } else if c.answered == 0 {
+        "waiting for the first state".to_string()
+    } else {
+        format!("answering, mode {mode}")
+    };
+    DiagnosticStatus {
+        level,
+        name: format!("{CONTROLLER_NODE}: control loop"),
+        message,
+        hardware_id,
+        values: [
+            KeyValue::new("law", r.law),
+            KeyValue::new("mode", mode),
+            KeyValue::new("omega", format!("{:.6}", r.omega)),
+            KeyValue::new("states_answered", c.answered),
+            KeyValue::new("states_repeated", c.repeated),
+            KeyValue::new("rejected_messages", c.rejected),
+            KeyValue::new("out_of_order_states", c.out_of_order),
+            KeyValue::new("saturated_periods", c.saturated),
+            KeyValue::new("stale_events", c.stale_events),
+            KeyValue::new(
+                "mean_publish_time_us",
+                format!("{:.1}", r.publish_times.mean() * 1e6),
+            ),
+            KeyValue::new(
+                "max_publish_time_us",
+                format!("{:.1}", r.publish_times.window_max() * 1e6),
+            ),
+        ]
+        .into_iter()
+        .chain(r.publishers.key_values())
+        .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(stale: bool, answered: u64, rejected: u64, t: &PublishTimes) -> ControllerReport<'_> {
+        ControllerReport {
+            law: "unified",
+            mode: (answered > 0).then_some(Mode::Compliance),
+            omega: 0.05,
+            stale,
+            counters: Counters {
+                answered,
+                rejected,
+                ..Default::default()
+            },
+            publishers: PublisherHealth::default(),
+            publish_times: t,
+        }
+    }
+
+    #[test]
+    fn level_and_message_follow_the_stream() {
+        let t = PublishTimes::default();
+        let s = status(&report(false, 0, 0, &t), String::new());
+        assert_eq!(
+            (s.level, s.message.as_str()),
+            (DiagnosticStatus::WARN, "waiting for the first state")
+        );
+        let s = status(&report(false, 10, 0, &t), String::new());
+        assert_eq!(
+            (s.level, s.message.as_str()),
+            (DiagnosticStatus::OK, "answering, mode compliance")
+        );
+        let s = status(&report(false, 10, 1, &t), String::new());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        let s = status(&report(true, 10, 0, &t), String::new());
+        assert_eq!(
+            (s.level, s.message.as_str()),
+            (DiagnosticStatus::ERROR, "states stale: not commanding")
+        );
+    }
+
+    #[test]
+    fn publish_times_keep_the_mean_and_a_windowed_max() {
+        let mut t = PublishTimes::default();
+        for x in [1e-5, 3e-5] {
+            t.record(x);
+        }
+        let s = status(&report(false, 2, 0, &t), "/c".into());
+        let v = |k: &str| {
+            s.values
+                .iter()
+                .find(|kv| kv.key == k)
+                .unwrap()
+                .value
+                .clone()
+        };
+        assert_eq!(
+            (v("mean_publish_time_us"), v("max_publish_time_us")),
+            ("20.0".into(), "30.0".into())
+        );
+        assert_eq!(
+            (v("mode"), v("omega"), v("writer_rebuilds")),
+            ("compliance".into(), "0.050000".into(), "0".into())
+        );
+        t.new_window();
+        t.record(1e-5);
+        assert_eq!((t.window_max(), t.mean()), (1e-5, 5e-5 / 3.0));
+    }
+}

@@ -1,0 +1,244 @@
+//! The plant's `/diagnostics` status, built from plain values (no transport, no clock): the loop
+//! statistics of one diagnostics window and the status message with its keys.
+
+use crate::logic::{Counters, Phase};
+use crate::schedule::Lockstep;
+use fjr_core::config::PLANT_NODE;
+use fjr_msgs::{DiagnosticStatus, KeyValue};
+use fjr_ros::resilient::PublisherHealth;
+
+/// Realtime loop timing over one diagnostics window.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LoopWindow {
+    start: f64,
+    steps: u64,
+    sum_lateness: f64,
+    max_lateness: f64,
+}
+
+impl LoopWindow {
+    /// A window starting at `now` \[s\].
+    pub fn starting(now: f64) -> Self {
+        Self {
+            start: now,
+            ..Self::default()
+        }
+    }
+
+    /// One period ran, `late` seconds after its deadline.
+    pub fn period(&mut self, late: f64) {
+        self.steps += 1;
+        self.sum_lateness += late;
+        self.max_lateness = self.max_lateness.max(late);
+    }
+
+    /// Periods per second from the window's start to `now`.
+    pub fn rate(&self, now: f64) -> f64 {
+        self.steps as f64 / (now - self.start).max(1e-9)
+    }
+
+    /// Mean lateness \[s\] (0 for an empty window).
+    pub fn mean_lateness(&self) -> f64 {
+        if self.steps > 0 {
+            self.sum_lateness / self.steps as f64
+        } else {
+            0.0
+        }
+    }
+
+    /// Largest lateness \[s\].
+    pub fn max_lateness(&self) -> f64 {
+        self.max_lateness
+    }
+}
+
+/// How the plant keeps time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Timing {
+    /// Wall-clock deadlines.
+    Realtime,
+    /// Lockstep with the controller; the plant publishes `/clock`.
+    Lockstep,
+    /// Following an external `/clock` (use_sim_time).
+    FollowingClock,
+}
+
+impl Timing {
+    /// The `clock_mode` diagnostics value.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Timing::Realtime => "realtime",
+            Timing::Lockstep => "lockstep",
+            Timing::FollowingClock => "following /clock",
+        }
+    }
+}
+
+/// Everything one plant status reports.
+#[derive(Debug, Clone, Copy)]
+pub struct PlantReport<'a> {
+    /// Clock mode.
+    pub timing: Timing,
+    /// Life phase.
+    pub phase: Phase,
+    /// Scenario time \[s\].
+    pub t: f64,
+    /// Message and step counters.
+    pub counters: Counters,
+    /// Refused samples and replaced writers.
+    pub publishers: PublisherHealth,
+    /// Realtime timing of the window (realtime and following /clock).
+    pub window: &'a LoopWindow,
+    /// Lockstep handshake statistics (lockstep).
+    pub lockstep: &'a Lockstep,
+    /// Wall time now, for the window's rate \[s\].
+    pub now: f64,
+}
+
+/// The plant's status: OK while running without rejected commands, ERROR in watchdog, WARN
+/// otherwise (braked, or commands rejected).
+pub fn status(r: &PlantReport<'_>, hardware_id: String) -> DiagnosticStatus {
+    let c = &r.counters;
+    let level = match r.phase {
+        Phase::Running if c.rejected_commands == 0 => DiagnosticStatus::OK,
+        Phase::Watchdog => DiagnosticStatus::ERROR,
+        _ => DiagnosticStatus::WARN,
+    };
+    let mut values = vec![
+        KeyValue::new("phase", r.phase.as_str()),
+        KeyValue::new("clock_mode", r.timing.as_str()),
+        KeyValue::new("scenario_time_s", format!("{:.6}", r.t)),
+        KeyValue::new("steps", c.steps),
+        KeyValue::new("torque_commands", c.commands),
+        KeyValue::new("rejected_torque_commands", c.rejected_commands),
+        KeyValue::new("injected_wrenches", c.wrenches),
+        KeyValue::new("rejected_wrenches", c.rejected_wrenches),
+        KeyValue::new("watchdog_trips", c.watchdog_trips),
+    ];
+    values.extend(r.publishers.key_values());
+    if r.timing == Timing::Lockstep {
+        let rtt = r.lockstep.mean_round_trip();
+        values.push(KeyValue::new(
+            "mean_round_trip_us",
+            format!("{:.1}", rtt * 1e6),
+        ));
+        values.push(KeyValue::new("stale_commands", r.lockstep.stale_commands()));
+    } else {
+        let w = r.window;
+        values.push(KeyValue::new(
+            "loop_rate_hz",
+            format!("{:.1}", w.rate(r.now)),
+        ));
+        values.push(KeyValue::new(
+            "mean_lateness_us",
+            format!("{:.1}", w.mean_lateness() * 1e6),
+        ));
+        values.push(KeyValue::new(
+            "max_lateness_us",
+            format!("{:.1}", w.max_lateness() * 1e6),
+        ));
+    }
+    DiagnosticStatus {
+        level,
+        name: format!("{PLANT_NODE}: simulation loop"),
+        message: r.phase.as_str().to_string(),
+        hardware_id,
+        values,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn value<'a>(s: &'a DiagnosticStatus, key: &str) -> &'a str {
+        s.values
+            .iter()
+            .find(|kv| kv.key == key)
+            .map(|kv| kv.value.as_str())
+            .unwrap_or_else(|| panic!("no key {key} in {:?}", s.values))
+    }
+
+    fn report<'a>(
+        timing: Timing,
+        phase: Phase,
+        w: &'a LoopWindow,
+        ls: &'a Lockstep,
+    ) -> PlantReport<'a> {
+        PlantReport {
+            timing,
+            phase,
+            t: 1.5,
+            counters: Counters {
+                steps: 1500,
+                commands: 1500,
+                ..Default::default()
+            },
+            publishers: PublisherHealth {
+                failed: 2,
+                rebuilds: 1,
+            },
+            window: w,
+            lockstep: ls,
+            now: 11.0,
+        }
+    }
+
+    #[test]
+    fn realtime_status_reports_the_window() {
+        let mut w = LoopWindow::starting(10.0);
+        for late in [1e-5, 3e-5] {
+            w.period(late);
+        }
+        let s = status(
+            &report(Timing::Realtime, Phase::Running, &w, &Lockstep::default()),
+            "/fjr_plant_node".into(),
+        );
+        assert_eq!(s.level, DiagnosticStatus::OK);
+        assert_eq!(s.name, "fjr_plant_node: simulation loop");
+        assert_eq!(value(&s, "clock_mode"), "realtime");
+        assert_eq!(value(&s, "loop_rate_hz"), "2.0");
+        assert_eq!(value(&s, "mean_lateness_us"), "20.0");
+        assert_eq!(value(&s, "max_lateness_us"), "30.0");
+        assert_eq!(value(&s, "failed_publishes"), "2");
+        assert_eq!(value(&s, "scenario_time_s"), "1.500000");
+        assert!(s.values.iter().all(|kv| kv.key != "mean_round_trip_us"));
+    }
+
+    #[test]
+    fn lockstep_status_reports_the_handshake() {
+        let mut ls = Lockstep::default();
+        ls.sent(7, 0.0);
+        ls.answered(6, 0.0001);
+        ls.answered(7, 0.0002);
+        let w = LoopWindow::default();
+        let s = status(
+            &report(Timing::Lockstep, Phase::Running, &w, &ls),
+            String::new(),
+        );
+        assert_eq!(value(&s, "mean_round_trip_us"), "200.0");
+        assert_eq!(value(&s, "stale_commands"), "1");
+        assert!(s.values.iter().all(|kv| kv.key != "loop_rate_hz"));
+    }
+
+    #[test]
+    fn levels_follow_the_phase() {
+        let (w, ls) = (LoopWindow::default(), Lockstep::default());
+        let level = |p| status(&report(Timing::FollowingClock, p, &w, &ls), String::new()).level;
+        assert_eq!(level(Phase::Watchdog), DiagnosticStatus::ERROR);
+        assert_eq!(level(Phase::WaitingForController), DiagnosticStatus::WARN);
+        let mut r = report(Timing::Realtime, Phase::Running, &w, &ls);
+        r.counters.rejected_commands = 1;
+        assert_eq!(status(&r, String::new()).level, DiagnosticStatus::WARN);
+        assert_eq!(
+            value(
+                &status(
+                    &report(Timing::FollowingClock, Phase::Running, &w, &ls),
+                    String::new()
+                ),
+                "clock_mode"
+            ),
+            "following /clock"
+        );
+    }
+}

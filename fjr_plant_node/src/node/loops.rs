@@ -1,0 +1,186 @@
+//! The loop of each clock mode: when to sleep, wait and resend, with the decisions taken by
+//! [`crate::schedule`] and the translation done by the rest of [`super`].
+
+use super::{reject_command, PlantNode, PlantSummary};
+use crate::schedule::{
+    periods_left, ClockAdvance, ClockSteps, Deadlines, Silence, FINAL_ANSWER_TIMEOUT,
+    LOCKSTEP_RESEND,
+};
+use anyhow::Result;
+use fjr_core::nalgebra::Vector2;
+use fjr_msgs::convert::joint_state_effort;
+use fjr_msgs::{JointState, Time};
+use fjr_ros::topics::accept;
+use std::time::{Duration, Instant};
+use tokio::sync::watch;
+
+impl PlantNode {
+    pub(super) fn run_realtime(
+        &mut self,
+        stop: &watch::Receiver<bool>,
+        max_time: Option<f64>,
+    ) -> Result<PlantSummary> {
+        reduce_timer_slack();
+        let start = self.started;
+        let mut deadlines = Deadlines::new(Duration::from_secs_f64(self.logic.dt()));
+        self.publish_state(self.stamp(), 0.0, &Vector2::zeros());
+        while !*stop.borrow() && max_time.map_or(true, |m| self.logic.t() < m) {
+            let due = start + deadlines.advance();
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+            let woke = start.elapsed();
+            self.window.period(deadlines.woke(woke));
+            let now = woke.as_secs_f64();
+            let tau = self.step(now);
+            self.publish_state(self.stamp(), now, &tau);
+            self.maybe_diagnostics(now);
+        }
+        Ok(self.summary())
+    }
+
+    pub(super) async fn run_lockstep(
+        &mut self,
+        stop: &mut watch::Receiver<bool>,
+        max_time: Option<f64>,
+    ) -> Result<PlantSummary> {
+        let mut tau = Vector2::zeros();
+        while max_time.map_or(true, |m| self.logic.t() < m - 0.5 * self.logic.dt()) {
+            // Publish state k, then wait for the command that answers it (same stamp).
+            let stamp = self.stamp();
+            self.lockstep.sent(stamp.as_nanos(), self.wall());
+            self.publish_state(stamp, self.logic.t(), &tau);
+            if !self.await_answer(stamp, &tau, stop, None).await {
+                return Ok(self.summary()); // stopped
+            }
+            tau = self.logic.step(self.logic.t()).tau;
+            self.report_phase();
+        }
+        // Publish the final state so every step has its state on the wire, and wait (bounded) for
+        // its answer: only that proves the state left this process before the writers go (on a
+        // loaded machine a sample still queued at exit is lost). The answer is not applied.
+        let stamp = self.stamp();
+        self.lockstep.sent(stamp.as_nanos(), self.wall());
+        self.publish_state(stamp, self.logic.t(), &tau);
+        let answered = self
+            .await_answer(stamp, &tau, stop, Some(FINAL_ANSWER_TIMEOUT))
+            .await;
+        if !answered && !*stop.borrow() {
+            self.shell.log().warn(format_args!(
+                "the final state (t = {:.3} s) went unanswered",
+                self.logic.t()
+            ));
+        }
+        self.publish_diagnostics(self.wall());
+        Ok(self.summary())
+    }
+
+    /// Waits for the command answering state `stamp` (applying it), republishing the state every
+    /// [`LOCKSTEP_RESEND`]. True when it came; false when stopped. With a `deadline` (the final
+    /// state of a run), the answer is only awaited, not applied, and false also means it timed out.
+    async fn await_answer(
+        &mut self,
+        stamp: Time,
+        tau: &Vector2<f64>,
+        stop: &mut watch::Receiver<bool>,
+        deadline: Option<Duration>,
+    ) -> bool {
+        let apply = deadline.is_none();
+        let until = tokio::time::Instant::now() + deadline.unwrap_or(Duration::from_secs(1 << 30));
+        while !*stop.borrow() {
+            self.maybe_diagnostics(self.wall());
+            let got = tokio::select! {
+                r = self.torque_sub.async_take() => Some(r),
+                _ = tokio::time::sleep(LOCKSTEP_RESEND) => None,
+                _ = tokio::time::sleep_until(until) => return false,
+                _ = stop.changed() => continue,
+            };
+            let now = self.wall();
+            let effort = |m: &JointState| joint_state_effort(m).map(|t| (t, m.header.stamp));
+            match got.map(|r| accept(r, effort)) {
+                Some(Ok((t, s))) if self.lockstep.answered(s.as_nanos(), now) => {
+                    if apply {
+                        self.drain_inputs(self.logic.t());
+                        self.logic.command(t, self.logic.t());
+                    }
+                    return true;
+                }
+                Some(Ok(_)) => {} // an older state's answer: counted as stale
+                Some(Err(e)) => reject_command(&mut self.logic, &e),
+                None if apply && self.drain_inputs(self.logic.t()) == Some(stamp) => {
+                    // The answer was waiting in the queue after all (drain_inputs applied it).
+                    self.lockstep.answered_from_queue();
+                    return true;
+                }
+                None => {
+                    self.publish_state(stamp, self.logic.t(), tau);
+                    if let Silence::ResendAndWarn(s) = self.lockstep.silent(now, &self.logic) {
+                        if apply {
+                            self.shell.log().warn(format_args!(
+                                "no torque command for {s:.2} s: time stopped, waiting"
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        false
+    }
+
+    /// use_sim_time in realtime mode: one control period per `dt` of the external /clock (several
+    /// if the clock jumps, none while it stands still); stamps are the /clock time.
+    pub(super) async fn run_following_clock(
+        &mut self,
+        stop: &mut watch::Receiver<bool>,
+        max_time: Option<f64>,
+    ) -> Result<PlantSummary> {
+        let mut steps = ClockSteps::new(self.logic.dt());
+        self.shell
+            .log()
+            .info(format_args!("use_sim_time: following /clock"));
+        while !*stop.borrow() && max_time.map_or(true, |m| self.logic.t() < m) {
+            let Some(follower) = self.clock_follower.as_mut() else {
+                break;
+            };
+            let t = tokio::select! {
+                r = follower.next() => match r { Ok(t) => t.as_nanos(), Err(_) => continue },
+                _ = tokio::time::sleep(Duration::from_millis(100)) => {
+                    self.maybe_diagnostics(self.wall());
+                    continue
+                }
+                _ = stop.changed() => continue,
+            };
+            let limit = max_time.map(|m| periods_left(self.logic.t(), m, self.logic.dt()));
+            match steps.on_clock(t, limit) {
+                ClockAdvance::JumpedBack { from, to } => self.shell.log().warn(format_args!(
+                    "/clock jumped back from {:.3} s to {:.3} s; following it",
+                    from as f64 * 1e-9,
+                    to as f64 * 1e-9
+                )),
+                ClockAdvance::Steps(n) => {
+                    let now = t as f64 * 1e-9;
+                    let mut tau = Vector2::zeros();
+                    for _ in 0..n {
+                        tau = self.step(now);
+                    }
+                    if n > 0 {
+                        self.publish_state(self.stamp(), now, &tau);
+                    }
+                }
+            }
+            self.maybe_diagnostics(self.wall());
+        }
+        Ok(self.summary())
+    }
+}
+
+/// Linux lets a sleeping thread wake up to 50 µs late by default ("timer slack"), which at 1 kHz is
+/// 5 % of the period on every tick; a loop thread asks for 1 ns. Best effort: failure leaves the
+/// default, visible as lateness in /diagnostics.
+fn reduce_timer_slack() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: PR_SET_TIMERSLACK takes an integer argument and affects only the calling thread.
+    unsafe {
+        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
+    }
+}

@@ -1,0 +1,189 @@
+//! The shell both fjr nodes share: identity, parameters (declaration, resolution, services, live
+//! updates), the `/diagnostics` publisher, repair of the node's publishers, one start and one
+//! shutdown path.
+//!
+//! A node is then its endpoints, its pure logic and the translation between them:
+//! ```text
+//! NodeDecl ──resolve(args)──▶ ParamSet ──NodeShell::new──▶ shell (node, services, /diagnostics)
+//!   shell.publisher / shell.subscription      endpoints, declared *before* the shell in the struct
+//!   shell.start()                             parameter services served from here on
+//!   loop { shell.param_changes(); …; shell.repair(&mut outputs); shell.publish_diagnostics(..) }
+//!   shell.stop_services().await; drop(node)   services, then endpoints, then the DDS node
+//! ```
+//! Rust drops struct fields in declaration order, so a node that declares its endpoints before
+//! its `NodeShell` field drops them before the DDS node, as ros2-client requires.
+
+use crate::catalogue::{self, FjrMessage, Topic};
+use crate::logging::NodeLog;
+use crate::names::NodeIdentity;
+use crate::node_params::{self, Check, LiveParams};
+use crate::param_server::{self, ParamServer, ParamStore, ServingHandle};
+use crate::resilient::{PublisherHealth, Repair, ResilientPublisher};
+use crate::ros_args::RosArgs;
+use crate::topics::TopicError;
+use anyhow::Context as _;
+use fjr_core::params::{ParamError, ParamSet, ParamSpec};
+use fjr_msgs::{DiagnosticArray, DiagnosticStatus, Header, Time};
+use ros2_client::{Context, Node, Subscription};
+use std::sync::mpsc;
+
+/// What a node declares about itself: its default name and its parameters.
+#[derive(Clone, Copy)]
+pub struct NodeDecl {
+    /// Default node name (`-r __node:=…` renames it).
+    pub name: &'static str,
+    /// Its parameter declarations.
+    pub params: &'static [ParamSpec],
+    /// The other fjr node's declarations: a shared params file may set them, and they are then
+    /// not "unknown" here.
+    pub others: &'static [&'static [ParamSpec]],
+    /// Rules across parameters (the typed configuration builds), run on the resolved set and on
+    /// every runtime change.
+    pub check: Check,
+}
+
+impl NodeDecl {
+    /// The node's parameters from its command line (params files in order, then `-p`), checked.
+    pub fn resolve(&self, args: &RosArgs, id: &NodeIdentity) -> Result<ParamSet, ParamError> {
+        node_params::resolve_checked(args, id, self.params, self.others, self.check)
+    }
+}
+
+/// A node's DDS node, parameter services and `/diagnostics` publisher.
+pub struct NodeShell {
+    serving: Option<ServingHandle>,
+    param_server: Option<ParamServer>,
+    diagnostics: ResilientPublisher<DiagnosticArray>,
+    node: Node,
+    id: NodeIdentity,
+    log: NodeLog,
+    live: LiveParams,
+    changes: mpsc::Receiver<String>,
+}
+
+impl NodeShell {
+    /// Creates the DDS node `id` on `ctx` with the parameter services of `decl` holding `params`
+    /// (served from [`NodeShell::start`] on) and the `/diagnostics` publisher.
+    pub fn new(
+        ctx: &Context,
+        decl: &NodeDecl,
+        id: NodeIdentity,
+        params: ParamSet,
+    ) -> anyhow::Result<Self> {
+        let log = NodeLog::new(id.fully_qualified_name());
+        let (store, live, changes) = ParamStore::new(params, decl.check, log.name());
+        let mut node = ctx
+            .new_node(id.node_name()?, param_server::node_options())
+            .with_context(|| format!("creating the node {}", log.name()))?;
+        let diagnostics = catalogue::DIAGNOSTICS.resilient_publisher(&mut node, &id)?;
+        let param_server = Some(ParamServer::new(&mut node, store)?);
+        Ok(Self {
+            serving: None,
+            param_server,
+            diagnostics,
+            node,
+            id,
+            log,
+            live,
+            changes,
+        })
+    }
+
+    /// The node's name and namespace (for resolving topic names).
+    pub fn id(&self) -> &NodeIdentity {
+        &self.id
+    }
+
+    /// Log lines prefixed with the node's fully qualified name.
+    pub fn log(&self) -> &NodeLog {
+        &self.log
+    }
+
+    /// A publisher the node owns, on a catalogue topic as resolved for this node.
+    pub fn publisher<M: FjrMessage>(
+        &mut self,
+        topic: &Topic<M>,
+    ) -> Result<ResilientPublisher<M>, TopicError> {
+        topic.resilient_publisher(&mut self.node, &self.id)
+    }
+
+    /// The same on another name (a topic whose name is a parameter).
+    pub fn publisher_on<M: FjrMessage>(
+        &mut self,
+        topic: &Topic<M>,
+        name: &str,
+    ) -> Result<ResilientPublisher<M>, TopicError> {
+        topic.resilient_publisher_on(&mut self.node, &self.id, name)
+    }
+
+    /// A subscription to a catalogue topic as resolved for this node.
+    pub fn subscription<M: FjrMessage>(
+        &mut self,
+        topic: &Topic<M>,
+    ) -> Result<Subscription<M>, TopicError> {
+        topic.subscription(&mut self.node, &self.id)
+    }
+
+    /// The DDS node, to create endpoints the helpers above do not cover (`/clock`).
+    pub fn node_mut(&mut self) -> &mut Node {
+        &mut self.node
+    }
+
+    /// Starts serving the parameter services on the current tokio runtime (once).
+    pub fn start(&mut self) {
+        if let Some(server) = self.param_server.take() {
+            self.serving = Some(server.spawn());
+        }
+    }
+
+    /// The current parameter values.
+    pub fn params(&self) -> ParamSet {
+        self.live.snapshot()
+    }
+
+    /// The parameters after the runtime changes accepted since the last call (each logged as
+    /// `parameter 'x' set to v`), or `None` when nothing changed. Never blocks.
+    pub fn param_changes(&mut self) -> Option<ParamSet> {
+        let mut changed = None;
+        while let Ok(name) = self.changes.try_recv() {
+            let p = changed.get_or_insert_with(|| self.live.snapshot());
+            self.log
+                .info(format_args!("parameter '{name}' set to {}", p.get(&name)));
+        }
+        changed
+    }
+
+    /// Replaces the writers a stall left blocked: the node's `publishers` and the shell's own.
+    /// Cheap when none is stalled; call it once per loop period.
+    pub fn repair(&mut self, publishers: &mut dyn Repair) {
+        self.diagnostics.repair(&mut self.node);
+        publishers.repair(&mut self.node);
+    }
+
+    /// Refused samples and replaced writers over the node's `publishers` and the shell's own.
+    pub fn health(&self, publishers: &dyn Repair) -> PublisherHealth {
+        publishers.health() + self.diagnostics.health()
+    }
+
+    /// Publishes one `/diagnostics` status, stamped with `sim_time` when the node runs on
+    /// simulated time (as every topic it publishes), else with the wall clock.
+    pub fn publish_diagnostics(&mut self, sim_time: Option<Time>, status: DiagnosticStatus) {
+        let msg = DiagnosticArray {
+            header: Header {
+                stamp: sim_time.unwrap_or_else(Time::now),
+                frame_id: String::new(),
+            },
+            status: vec![status],
+        };
+        self.diagnostics.publish(msg);
+    }
+
+    /// Stops the parameter services and waits until their endpoints are gone. Then drop the node
+    /// (its endpoints, then this shell): ros2-client and RustDDS log errors for any other order.
+    pub async fn stop_services(&mut self) {
+        if let Some(s) = self.serving.take() {
+            s.stop().await;
+        }
+        self.param_server = None;
+    }
+}
