@@ -1,5 +1,13 @@
-//! The `fjr` package: the launcher that runs both ROS 2 nodes in one process (used by `fjr launch`
-//! and the integration tests). The offline simulator and the math live in `fjr_core`.
+//! The `fjr` package: what the `fjr` binary and the integration tests share.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`launch`] | both ROS 2 nodes in one process with a monitor node (`fjr launch`, tests/dds.rs) |
+//! | [`record`] | the rosbag2 MCAP recorder (`fjr record`): schema, metadata, writer, recorder |
+//! | [`output`] | CSV (one column table), plots and printed reports |
+//!
+//! The binary's subcommands are in `src/cmd/` (one module each) behind `src/main.rs` (clap and
+//! dispatch); the two node executables are in `src/bin/`. The math lives in `fjr_core`.
 
 pub mod launch;
 pub mod output;

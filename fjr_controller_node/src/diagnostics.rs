@@ -3,32 +3,27 @@
 use crate::logic::Counters;
 use fjr_core::config::CONTROLLER_NODE;
 use fjr_core::controller::Mode;
+use fjr_core::metrics::Mean;
 use fjr_msgs::{DiagnosticStatus, KeyValue};
 use fjr_ros::resilient::PublisherHealth;
 
 /// Time spent publishing one answer, over the node's life (mean) and one window (max).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PublishTimes {
-    sum: f64,
-    n: u64,
+    all: Mean,
     window_max: f64,
 }
 
 impl PublishTimes {
     /// One answer took `secs` to publish.
     pub fn record(&mut self, secs: f64) {
-        self.sum += secs;
-        self.n += 1;
+        self.all.add(secs);
         self.window_max = self.window_max.max(secs);
     }
 
     /// Mean over every answer \[s\] (0 before the first).
     pub fn mean(&self) -> f64 {
-        if self.n > 0 {
-            self.sum / self.n as f64
-        } else {
-            0.0
-        }
+        self.all.mean()
     }
 
     /// Largest since the last [`PublishTimes::new_window`] \[s\].

@@ -15,10 +15,10 @@ use fjr_msgs::{Float64MultiArray, JointState, StringMsg, Time, WrenchStamped};
 use fjr_ros::catalogue;
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
-use fjr_ros::resilient::{PublisherHealth, Repair, ResilientPublisher};
+use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::shell::{NodeDecl, NodeShell};
 use fjr_ros::topics::accept;
-use ros2_client::{Context, Node, Subscription};
+use ros2_client::{Context, Subscription};
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
 
@@ -47,18 +47,12 @@ struct Outputs {
     ros2_control: Option<ResilientPublisher<Float64MultiArray>>,
 }
 
-impl Repair for Outputs {
-    fn repair(&mut self, node: &mut Node) {
-        self.cmd.repair(node);
-        self.mode.repair(node);
-        self.state.repair(node);
-        self.ros2_control.repair(node);
-    }
-
-    fn health(&self) -> PublisherHealth {
-        self.cmd.health() + self.mode.health() + self.state.health() + self.ros2_control.health()
-    }
-}
+fjr_ros::repair_fields!(Outputs {
+    cmd,
+    mode,
+    state,
+    ros2_control
+});
 
 /// The controller node. Its endpoints are declared before the shell, which holds the DDS node:
 /// fields drop in order, and endpoints must go first.

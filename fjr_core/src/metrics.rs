@@ -1,5 +1,5 @@
 //! Run metrics: what the paper reports (overshoot, settling) and what compliance needs (ω timing,
-//! excursion during force events).
+//! excursion during force events); [`Mean`], the running mean the nodes' loop statistics use.
 
 use crate::sim::{Divergence, Sample};
 use nalgebra::Vector2;
@@ -206,5 +206,33 @@ impl Metrics {
             },
         );
         s
+    }
+}
+/// A running mean (sum and count, no storage).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Mean {
+    sum: f64,
+    n: u64,
+}
+
+impl Mean {
+    /// Adds one value.
+    pub fn add(&mut self, x: f64) {
+        self.sum += x;
+        self.n += 1;
+    }
+
+    /// The mean of the values added, 0 before the first.
+    pub fn mean(&self) -> f64 {
+        if self.n > 0 {
+            self.sum / self.n as f64
+        } else {
+            0.0
+        }
+    }
+
+    /// How many values were added.
+    pub fn count(&self) -> u64 {
+        self.n
     }
 }

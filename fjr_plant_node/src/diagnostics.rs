@@ -4,6 +4,7 @@
 use crate::logic::{Counters, Phase};
 use crate::schedule::Lockstep;
 use fjr_core::config::PLANT_NODE;
+use fjr_core::metrics::Mean;
 use fjr_msgs::{DiagnosticStatus, KeyValue};
 use fjr_ros::resilient::PublisherHealth;
 
@@ -11,8 +12,7 @@ use fjr_ros::resilient::PublisherHealth;
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct LoopWindow {
     start: f64,
-    steps: u64,
-    sum_lateness: f64,
+    lateness: Mean,
     max_lateness: f64,
 }
 
@@ -27,23 +27,18 @@ impl LoopWindow {
 
     /// One period ran, `late` seconds after its deadline.
     pub fn period(&mut self, late: f64) {
-        self.steps += 1;
-        self.sum_lateness += late;
+        self.lateness.add(late);
         self.max_lateness = self.max_lateness.max(late);
     }
 
     /// Periods per second from the window's start to `now`.
     pub fn rate(&self, now: f64) -> f64 {
-        self.steps as f64 / (now - self.start).max(1e-9)
+        self.lateness.count() as f64 / (now - self.start).max(1e-9)
     }
 
     /// Mean lateness \[s\] (0 for an empty window).
     pub fn mean_lateness(&self) -> f64 {
-        if self.steps > 0 {
-            self.sum_lateness / self.steps as f64
-        } else {
-            0.0
-        }
+        self.lateness.mean()
     }
 
     /// Largest lateness \[s\].

@@ -19,11 +19,11 @@ use fjr_msgs::{JointState, Time, WrenchStamped};
 use fjr_ros::catalogue;
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
-use fjr_ros::resilient::{PublisherHealth, Repair, ResilientPublisher};
+use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::shell::{NodeDecl, NodeShell};
 use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
 use fjr_ros::topics::take_all;
-use ros2_client::{Context, Node, Subscription};
+use ros2_client::{Context, Subscription};
 use std::time::Instant;
 use tokio::sync::watch;
 
@@ -58,18 +58,12 @@ struct Outputs {
     clock: Option<ClockPublisher>,
 }
 
-impl Repair for Outputs {
-    fn repair(&mut self, node: &mut Node) {
-        self.joint.repair(node);
-        self.motor.repair(node);
-        self.wrench.repair(node);
-        self.clock.repair(node);
-    }
-
-    fn health(&self) -> PublisherHealth {
-        self.joint.health() + self.motor.health() + self.wrench.health() + self.clock.health()
-    }
-}
+fjr_ros::repair_fields!(Outputs {
+    joint,
+    motor,
+    wrench,
+    clock
+});
 
 /// The plant node. Its endpoints are declared before the shell, which holds the DDS node: fields
 /// drop in order, and endpoints must go first.
@@ -109,16 +103,16 @@ impl PlantNode {
             wrench: shell.publisher(&catalogue::WRENCH)?,
             clock: match timing {
                 Timing::Lockstep => {
-                    let id = shell.id().clone();
-                    Some(ClockPublisher::new(shell.node_mut(), &id)?)
+                    let (node, id) = shell.endpoints();
+                    Some(ClockPublisher::new(node, id)?)
                 }
                 _ => None,
             },
         };
         let clock_follower = match timing {
             Timing::FollowingClock => {
-                let id = shell.id().clone();
-                Some(ClockFollower::new(shell.node_mut(), &id)?)
+                let (node, id) = shell.endpoints();
+                Some(ClockFollower::new(node, id)?)
             }
             _ => None,
         };

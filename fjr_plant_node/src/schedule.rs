@@ -8,6 +8,7 @@
 //! - following an external `/clock` (use_sim_time): [`ClockSteps`], one period per `dt` of it.
 
 use crate::logic::{Phase, PlantLogic};
+use fjr_core::metrics::Mean;
 use std::time::Duration;
 
 /// Lateness beyond which the realtime loop gives up its schedule instead of catching up: a long
@@ -69,8 +70,7 @@ pub const FINAL_ANSWER_TIMEOUT: Duration = Duration::from_secs(2);
 pub struct Lockstep {
     awaiting: Option<(i64, f64)>,
     silent_since: Option<f64>,
-    rtt_sum: f64,
-    rtt_n: u64,
+    round_trip: Mean,
     stale: u64,
 }
 
@@ -85,8 +85,7 @@ impl Lockstep {
     pub fn answered(&mut self, stamp: i64, now: f64) -> bool {
         match self.awaiting {
             Some((k, sent)) if k == stamp => {
-                self.rtt_sum += now - sent;
-                self.rtt_n += 1;
+                self.round_trip.add(now - sent);
                 self.awaiting = None;
                 self.silent_since = None;
                 true
@@ -117,11 +116,7 @@ impl Lockstep {
 
     /// Mean time from publishing a state to receiving its answer \[s\] (0 before the first).
     pub fn mean_round_trip(&self) -> f64 {
-        if self.rtt_n > 0 {
-            self.rtt_sum / self.rtt_n as f64
-        } else {
-            0.0
-        }
+        self.round_trip.mean()
     }
 
     /// Commands that answered an older state than the one awaited.

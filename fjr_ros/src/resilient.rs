@@ -18,7 +18,9 @@
 //! reader that is still stuck can block the new writer only after another full window.
 
 use fjr_msgs::{KeyValue, RosMessage};
-use ros2_client::{qos::Durability, Node, Publisher, QosProfile, WriteError};
+/// The DDS node type [`Repair`] takes (re-exported for [`repair_fields!`]).
+pub use ros2_client::Node;
+use ros2_client::{qos::Durability, Publisher, QosProfile, WriteError};
 use serde::Serialize;
 
 use crate::{
@@ -69,6 +71,26 @@ pub trait Repair {
     fn repair(&mut self, node: &mut Node);
     /// Samples refused and writers replaced so far.
     fn health(&self) -> PublisherHealth;
+}
+
+/// Implements [`Repair`] for a struct of publishers: repairs each listed field, sums their health.
+/// ```ignore
+/// struct Outputs { cmd: ResilientPublisher<JointState>, clock: Option<ClockPublisher> }
+/// fjr_ros::repair_fields!(Outputs { cmd, clock });
+/// ```
+#[macro_export]
+macro_rules! repair_fields {
+    ($ty:ty { $($field:ident),+ $(,)? }) => {
+        impl $crate::resilient::Repair for $ty {
+            fn repair(&mut self, node: &mut $crate::resilient::Node) {
+                $( $crate::resilient::Repair::repair(&mut self.$field, node); )+
+            }
+
+            fn health(&self) -> $crate::resilient::PublisherHealth {
+                [$( $crate::resilient::Repair::health(&self.$field) ),+].into_iter().sum()
+            }
+        }
+    };
 }
 
 /// An optional publisher (a topic only some configurations have).

@@ -124,9 +124,10 @@ impl NodeShell {
         topic.subscription(&mut self.node, &self.id)
     }
 
-    /// The DDS node, to create endpoints the helpers above do not cover (`/clock`).
-    pub fn node_mut(&mut self) -> &mut Node {
-        &mut self.node
+    /// The DDS node and the identity, to create endpoints the helpers above do not cover
+    /// (`/clock`).
+    pub fn endpoints(&mut self) -> (&mut Node, &NodeIdentity) {
+        (&mut self.node, &self.id)
     }
 
     /// Starts serving the parameter services on the current tokio runtime (once).
