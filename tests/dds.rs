@@ -90,6 +90,43 @@ fn lockstep_regulation_converges_to_q_d() {
     assert_eq!(r.plant.counters.rejected_commands, 0);
 }
 
+/// The plant measures, in the loop, the time from publishing each state to receiving the command
+/// that answers it. Lockstep never steps unanswered: every state of the run is answered and none
+/// misses its period; the quantiles are ordered.
+#[test]
+fn lockstep_measures_state_to_command_latency_of_every_state() {
+    let Some(iso) = fjr_ros::isolated!() else {
+        return;
+    };
+    let r = run(&opts(&["regulation"], 1.0, iso.domain));
+    let l = r.plant.latency;
+    // states k = 0..=1000, the final one included (its answer is awaited at the end)
+    assert_eq!((l.states, l.answered, l.missed), (1001, 1001, 0), "{l:?}");
+    let q = [l.median_us, l.p99_us, l.p999_us, l.max_us].map(Option::unwrap);
+    assert!(q[0] > 0.0 && q.windows(2).all(|w| w[0] <= w[1]), "{l:?}");
+}
+
+/// In realtime the same figures come from the wall-clock loop, counted from the first answer on
+/// (before it the plant is braked): every state is published once, answered states are at most
+/// the states, and a state whose answer was not there when the next went out is counted missed.
+#[test]
+fn realtime_measures_state_to_command_latency_and_missed_periods() {
+    let Some(iso) = fjr_ros::isolated!() else {
+        return;
+    };
+    let mut o = opts(&["regulation"], 2.0, iso.domain);
+    o.lockstep = false;
+    let r = run(&o);
+    let l = r.plant.latency;
+    // counted from the first answer (the brake release) on: one state per step, and the state
+    // that was answered first
+    assert_eq!(l.states, r.plant.counters.steps + 1, "{l:?}");
+    assert!(l.answered > 0 && l.answered <= l.states, "{l:?}");
+    assert!(l.missed < l.states, "{l:?}");
+    let q = [l.median_us, l.p99_us, l.p999_us, l.max_us].map(Option::unwrap);
+    assert!(q[0] > 0.0 && q.windows(2).all(|w| w[0] <= w[1]), "{l:?}");
+}
+
 #[test]
 fn lockstep_force_event_switches_to_compliance_and_back() {
     let Some(iso) = fjr_ros::isolated!() else {

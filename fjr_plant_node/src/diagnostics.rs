@@ -1,6 +1,7 @@
 //! The plant's `/diagnostics` status, built from plain values (no transport, no clock): the loop
 //! statistics of one diagnostics window and the status message with its keys.
 
+use crate::latency::LatencySummary;
 use crate::logic::{Counters, Phase};
 use crate::schedule::Lockstep;
 use fjr_core::config::PLANT_NODE;
@@ -86,6 +87,8 @@ pub struct PlantReport<'a> {
     pub window: &'a LoopWindow,
     /// Lockstep handshake statistics (lockstep).
     pub lockstep: &'a Lockstep,
+    /// State-to-command latency and missed periods of the window (every clock mode).
+    pub latency: LatencySummary,
     /// Wall time now, for the window's rate \[s\].
     pub now: f64,
 }
@@ -111,6 +114,7 @@ pub fn status(r: &PlantReport<'_>, hardware_id: String) -> DiagnosticStatus {
         KeyValue::new("watchdog_trips", c.watchdog_trips),
     ];
     values.extend(r.publishers.key_values());
+    values.extend(latency_values(&r.latency));
     if r.timing == Timing::Lockstep {
         let rtt = r.lockstep.mean_round_trip();
         values.push(KeyValue::new(
@@ -140,6 +144,22 @@ pub fn status(r: &PlantReport<'_>, hardware_id: String) -> DiagnosticStatus {
         hardware_id,
         values,
     }
+}
+
+/// The latency keys: answers and missed periods of the window, and the quantiles of the time
+/// from publishing a state to receiving the command that answers it ("-" without answers).
+pub fn latency_values(l: &LatencySummary) -> [KeyValue; 8] {
+    let us = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |x| format!("{x:.1}"));
+    [
+        KeyValue::new("states_published", l.states),
+        KeyValue::new("states_answered", l.answered),
+        KeyValue::new("missed_periods", l.missed),
+        KeyValue::new("missed_per_mille", format!("{:.2}", l.missed_per_mille())),
+        KeyValue::new("latency_median_us", us(l.median_us)),
+        KeyValue::new("latency_p99_us", us(l.p99_us)),
+        KeyValue::new("latency_p999_us", us(l.p999_us)),
+        KeyValue::new("latency_max_us", us(l.max_us)),
+    ]
 }
 
 #[cfg(test)]
@@ -175,6 +195,15 @@ mod tests {
             },
             window: w,
             lockstep: ls,
+            latency: LatencySummary {
+                answered: 1499,
+                missed: 3,
+                states: 1501,
+                median_us: Some(151.0),
+                p99_us: Some(420.0),
+                p999_us: Some(990.0),
+                max_us: Some(1234.5),
+            },
             now: 11.0,
         }
     }
@@ -198,6 +227,18 @@ mod tests {
         assert_eq!(value(&s, "failed_publishes"), "2");
         assert_eq!(value(&s, "scenario_time_s"), "1.500000");
         assert!(s.values.iter().all(|kv| kv.key != "mean_round_trip_us"));
+        assert_eq!(value(&s, "missed_periods"), "3");
+        assert_eq!(value(&s, "missed_per_mille"), "2.00");
+        assert_eq!(value(&s, "latency_median_us"), "151.0");
+        assert_eq!(value(&s, "latency_p999_us"), "990.0");
+        assert_eq!(value(&s, "latency_max_us"), "1234.5");
+    }
+
+    #[test]
+    fn latency_without_answers_is_a_dash() {
+        let v = latency_values(&LatencySummary::default());
+        assert_eq!(v[4].value, "-");
+        assert_eq!(v[3].value, "0.00");
     }
 
     #[test]

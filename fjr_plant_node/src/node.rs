@@ -3,6 +3,7 @@
 //! clock mode, with [`crate::schedule`] deciding when to step, is in `node/loops.rs`.
 
 use crate::diagnostics::{self, LoopWindow, PlantReport, Timing};
+use crate::latency::{AnswerTracker, LatencySummary};
 use crate::logic::{Phase, PlantLogic, Settings};
 use crate::schedule::Lockstep;
 use anyhow::{Context as _, Result};
@@ -22,12 +23,13 @@ use fjr_ros::names::NodeIdentity;
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::shell::{NodeDecl, NodeShell};
 use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
-use fjr_ros::topics::take_all;
-use ros2_client::{Context, Subscription};
+use fjr_ros::topics::{accept, take_all};
+use ros2_client::{Context, MessageInfo, ReadResult, Subscription};
 use std::time::Instant;
 use tokio::sync::watch;
 
 mod loops;
+mod wait;
 
 /// The plant node's declaration: name, parameters, cross-parameter check.
 pub const DECL: NodeDecl = NodeDecl {
@@ -48,6 +50,8 @@ pub struct PlantSummary {
     pub phase: Phase,
     /// Samples refused and writers replaced, over every publisher (see [`ResilientPublisher`]).
     pub publishers: PublisherHealth,
+    /// State-to-command latency and missed periods over the run.
+    pub latency: LatencySummary,
 }
 
 /// The topics the plant publishes.
@@ -79,6 +83,7 @@ pub struct PlantNode {
     next_diag: f64,
     window: LoopWindow,
     lockstep: Lockstep,
+    answers: AnswerTracker,
     last_phase: Phase,
     started: Instant,
 }
@@ -129,6 +134,7 @@ impl PlantNode {
             next_diag: 0.0,
             window: LoopWindow::default(),
             lockstep: Lockstep::default(),
+            answers: AnswerTracker::default(),
             started: Instant::now(),
         })
     }
@@ -186,6 +192,7 @@ impl PlantNode {
 
     fn publish_state(&mut self, stamp: Time, now: f64, tau: &Vector2<f64>) {
         self.shell.repair(&mut self.out);
+        self.answers.publishing(stamp.as_nanos(), self.wall_ns());
         let x = *self.logic.plant().state();
         let spring = self.logic.plant().spring_torque();
         let f = self.logic.measured_force(now);
@@ -220,19 +227,8 @@ impl PlantNode {
                     .error(format_args!("parameters accepted but not applied: {e}")),
             }
         }
-        let mut newest = None;
+        let newest = self.take_commands(now);
         let logic = &mut self.logic;
-        take_all(
-            &self.torque_sub,
-            |m| joint_state_effort(m).map(|tau| (tau, m.header.stamp)),
-            |r| match r {
-                Ok((tau, stamp)) => {
-                    logic.command(tau, now);
-                    newest = Some(stamp);
-                }
-                Err(e) => reject_command(logic, &e),
-            },
-        );
         take_all(
             &self.wrench_sub,
             |m| wrench_force(m, BASE_FRAME),
@@ -247,6 +243,38 @@ impl PlantNode {
         newest
     }
 
+    /// Takes every pending torque command (applied from `now`, their arrival timed now); returns
+    /// the stamp of the newest accepted one.
+    fn take_commands(&mut self, now: f64) -> Option<Time> {
+        let mut newest = None;
+        loop {
+            let sample = match self.torque_sub.take() {
+                Ok(Some(s)) => Ok(s),
+                Ok(None) => break,
+                Err(e) => Err(e),
+            };
+            newest = self.command(sample, now).or(newest);
+        }
+        newest
+    }
+
+    /// One received torque command: timed, then applied from `now`, or rejected and counted.
+    fn command(&mut self, sample: ReadResult<(JointState, MessageInfo)>, now: f64) -> Option<Time> {
+        match accept(sample, |m| {
+            joint_state_effort(m).map(|tau| (tau, m.header.stamp))
+        }) {
+            Ok((tau, stamp)) => {
+                self.answers.answered(stamp.as_nanos(), self.wall_ns());
+                self.logic.command(tau, now);
+                Some(stamp)
+            }
+            Err(e) => {
+                reject_command(&mut self.logic, &e);
+                None
+            }
+        }
+    }
+
     /// One period: inputs, the step, the phase report. Returns the torque applied.
     fn step(&mut self, now: f64) -> Vector2<f64> {
         self.drain_inputs(now);
@@ -258,6 +286,11 @@ impl PlantNode {
     /// Wall time since the run started \[s\].
     fn wall(&self) -> f64 {
         self.started.elapsed().as_secs_f64()
+    }
+
+    /// Wall time since the run started \[ns\] (the latency clock).
+    fn wall_ns(&self) -> u64 {
+        self.started.elapsed().as_nanos() as u64
     }
 
     fn report_phase(&mut self) {
@@ -281,6 +314,7 @@ impl PlantNode {
             counters: self.logic.counters(),
             phase: self.logic.phase(),
             publishers: self.shell.health(&self.out),
+            latency: self.answers.run(),
         }
     }
 
@@ -300,6 +334,7 @@ impl PlantNode {
             publishers: self.shell.health(&self.out),
             window: &self.window,
             lockstep: &self.lockstep,
+            latency: self.answers.take_window(),
             now,
         };
         let status = diagnostics::status(&report, self.shell.log().name().to_string());

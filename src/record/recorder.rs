@@ -29,17 +29,21 @@ pub const NODE_NAME: &str = "fjr_recorder";
 /// holds about 1.4 s: at most some 30 MB over all topics.
 pub const READER_DEPTH: usize = 10_000;
 
-/// The QoS the recorder subscribes to `topic` with: the publishers' offer for a latched topic
-/// (so its value is recorded even when it was published before the recorder started), otherwise
-/// reliable and volatile like [`fjr_ros::context::state_qos`] with a deep reader queue
-/// ([`READER_DEPTH`]); `/clock` too, reliable (its publisher offers reliable).
+/// The QoS the recorder subscribes to `topic` with, always with a deep reader queue
+/// ([`READER_DEPTH`]): for a latched topic the publishers' reliability and durability (so its value
+/// is recorded even when it was published before the recorder started), otherwise reliable and
+/// volatile like [`fjr_ros::context::state_qos`]; `/clock` too, reliable (its publisher offers
+/// reliable). The latch's depth too: its writer keeps one sample for late joiners, but live
+/// changes can come faster than the recorder reads (transition and compliance 1 ms apart), and a
+/// reader of depth 1 would drop one (a full test run lost two mode changes that way).
 pub fn subscription_qos(topic: &TopicInfo) -> QosProfile {
+    let deep = History::KeepLast {
+        depth: READER_DEPTH,
+    };
     if topic.latched() {
-        topic.offered_qos()
+        topic.offered_qos().history(deep)
     } else {
-        fjr_ros::context::state_qos().history(History::KeepLast {
-            depth: READER_DEPTH,
-        })
+        fjr_ros::context::state_qos().history(deep)
     }
 }
 
@@ -251,9 +255,13 @@ mod tests {
     }
 
     #[test]
-    fn subscriptions_are_deep_except_the_latch() {
-        assert_eq!(subscription_qos(&catalogue::CONTROLLER_MODE), latched_qos());
-        for t in catalogue::RECORDED.iter().filter(|t| !t.latched()) {
+    fn subscriptions_are_deep_and_the_latch_keeps_its_durability() {
+        let latch = subscription_qos(&catalogue::CONTROLLER_MODE);
+        assert_eq!(
+            (latch.durability, latch.reliability),
+            (latched_qos().durability, latched_qos().reliability)
+        );
+        for t in catalogue::RECORDED.iter() {
             let q = subscription_qos(t);
             assert_eq!(
                 q.history,
@@ -263,7 +271,12 @@ mod tests {
                 "{}",
                 t.name
             );
-            assert_eq!(q.durability, Durability::Volatile);
+            let durability = if t.latched() {
+                Durability::TransientLocal
+            } else {
+                Durability::Volatile
+            };
+            assert_eq!(q.durability, durability, "{}", t.name);
             assert_eq!(q.reliability, state_qos().reliability);
         }
     }

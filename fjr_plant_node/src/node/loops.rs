@@ -1,6 +1,7 @@
 //! The loop of each clock mode: when to sleep, wait and resend, with the decisions taken by
 //! [`crate::schedule`] and the translation done by the rest of [`super`].
 
+use super::wait::CommandWait;
 use super::{reject_command, PlantNode, PlantSummary};
 use crate::schedule::{
     periods_left, ClockAdvance, ClockSteps, Deadlines, Silence, FINAL_ANSWER_TIMEOUT,
@@ -23,11 +24,38 @@ impl PlantNode {
         reduce_timer_slack();
         let start = self.started;
         let mut deadlines = Deadlines::new(Duration::from_secs_f64(self.logic.dt()));
+        // Wake for each command as it arrives (its arrival is what the latency measures); if the
+        // wait cannot be set up, sleep to the deadlines and take commands at the tick.
+        let mut wait = match CommandWait::new(&mut self.torque_sub) {
+            Ok(w) => Some(w),
+            Err(e) => {
+                self.shell.log().warn(format_args!(
+                    "cannot wait for commands and deadlines at once ({e}): commands are timed at \
+                     the tick"
+                ));
+                None
+            }
+        };
         self.publish_state(self.stamp(), 0.0, &Vector2::zeros());
         while !*stop.borrow() && max_time.map_or(true, |m| self.logic.t() < m) {
             let due = start + deadlines.advance();
-            if let Some(wait) = due.checked_duration_since(Instant::now()) {
-                std::thread::sleep(wait);
+            let waited = match wait.as_mut() {
+                Some(w) => w.until(due, || {
+                    let now = self.wall();
+                    self.take_commands(now);
+                }),
+                None => Ok(()),
+            };
+            if let Err(e) = waited {
+                self.shell.log().warn(format_args!(
+                    "waiting for commands failed ({e}): commands are timed at the tick from now"
+                ));
+                if let Some(w) = wait.take() {
+                    w.release(&mut self.torque_sub);
+                }
+            }
+            if let Some(left) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(left);
             }
             let woke = start.elapsed();
             self.window.period(deadlines.woke(woke));
@@ -35,6 +63,9 @@ impl PlantNode {
             let tau = self.step(now);
             self.publish_state(self.stamp(), now, &tau);
             self.maybe_diagnostics(now);
+        }
+        if let Some(w) = wait {
+            w.release(&mut self.torque_sub);
         }
         Ok(self.summary())
     }
@@ -97,7 +128,11 @@ impl PlantNode {
             };
             let now = self.wall();
             let effort = |m: &JointState| joint_state_effort(m).map(|t| (t, m.header.stamp));
-            match got.map(|r| accept(r, effort)) {
+            let got = got.map(|r| accept(r, effort));
+            if let Some(Ok((_, s))) = &got {
+                self.answers.answered(s.as_nanos(), self.wall_ns());
+            }
+            match got {
                 Some(Ok((t, s))) if self.lockstep.answered(s.as_nanos(), now) => {
                     if apply {
                         self.drain_inputs(self.logic.t());
@@ -144,6 +179,13 @@ impl PlantNode {
             };
             let t = tokio::select! {
                 r = follower.next() => match r { Ok(t) => t.as_nanos(), Err(_) => continue },
+                // Commands are taken as they arrive (timed then), applied from the clock's time.
+                r = self.torque_sub.async_take() => {
+                    let now = follower_now(&self.clock_follower);
+                    self.command(r, now);
+                    self.take_commands(now);
+                    continue
+                }
                 _ = tokio::time::sleep(Duration::from_millis(100)) => {
                     self.maybe_diagnostics(self.wall());
                     continue
@@ -172,6 +214,13 @@ impl PlantNode {
         }
         Ok(self.summary())
     }
+}
+
+/// The followed clock's time \[s\] (0 before its first sample).
+fn follower_now(f: &Option<fjr_ros::sim_clock::ClockFollower>) -> f64 {
+    f.as_ref()
+        .and_then(|f| f.latest())
+        .map_or(0.0, |t| t.as_secs_f64())
 }
 
 /// Linux lets a sleeping thread wake up to 50 µs late by default ("timer slack"), which at 1 kHz is
