@@ -124,6 +124,7 @@ const RING: usize = 32;
 #[derive(Debug, Clone, Copy, Default)]
 struct Sent {
     valid: bool,
+    counted: bool,
     stamp: i64,
     at_ns: u64,
     answered: bool,
@@ -161,13 +162,14 @@ impl AnswerTracker {
             if prev.stamp == stamp {
                 return;
             }
-            if !prev.answered && self.started {
+            if prev.counted && !prev.answered {
                 self.window_counts.missed += 1;
                 self.run_counts.missed += 1;
             }
         }
         self.ring[self.next] = Sent {
             valid: true,
+            counted: self.started,
             stamp,
             at_ns: now_ns,
             answered: false,
@@ -180,25 +182,30 @@ impl AnswerTracker {
         }
     }
 
-    /// A valid command stamped `stamp` arrived at `now_ns`: the first answer to a remembered
-    /// state is measured; repeats and answers to unknown states are not.
+    /// A valid command stamped `stamp` arrived at `now_ns`: the first answer to a counted state
+    /// is measured; repeats and answers to unknown states are not. The first command of all (the
+    /// brake release) starts the counting, with the state it answers.
     pub fn answered(&mut self, stamp: i64, now_ns: u64) {
-        if let Some(s) = self
+        let first = !self.started;
+        if first {
+            self.started = true;
+            self.window_counts.states += 1;
+            self.run_counts.states += 1;
+        }
+        let Some(s) = self
             .ring
             .iter_mut()
             .find(|s| s.valid && s.stamp == stamp && !s.answered)
-        {
-            s.answered = true;
-            let l = now_ns.saturating_sub(s.at_ns);
-            if !self.started {
-                // the first answer: counting starts with the state it answers
-                self.started = true;
-                self.window_counts.states += 1;
-                self.run_counts.states += 1;
-            }
-            self.window.record(l);
-            self.run.record(l);
+        else {
+            return;
+        };
+        s.answered = true;
+        if !(first || s.counted) {
+            return; // a late answer to a state from before the first answer
         }
+        let l = now_ns.saturating_sub(s.at_ns);
+        self.window.record(l);
+        self.run.record(l);
     }
 
     /// The current window's figures; then a new window starts.
@@ -288,12 +295,14 @@ mod tests {
         for k in 1..=5 {
             t.publishing(k, k as u64 * 1_000_000); // no controller yet
         }
-        t.answered(5, 5_200_000); // the first answer, to state 5
+        t.answered(4, 5_200_000); // the first answer, to state 4 (5 was never answered)
+        t.answered(3, 5_300_000); // a late answer to an uncounted state: not measured
+        t.answered(5, 5_400_000); // nor this one
         t.publishing(6, 6_000_000);
         t.publishing(7, 7_000_000); // 6 unanswered: missed
         let r = t.run();
         assert_eq!((r.states, r.answered, r.missed), (3, 1, 1), "{r:?}");
-        assert_eq!(r.max_us, Some(200.0));
+        assert_eq!(r.max_us, Some(1200.0));
     }
 
     #[test]
