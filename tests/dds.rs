@@ -90,6 +90,12 @@ fn lockstep_regulation_converges_to_q_d() {
     assert_eq!(r.plant.counters.rejected_commands, 0);
 }
 
+/// Every latency quantile is there, positive, and median ≤ p99 ≤ p99.9 ≤ max.
+fn assert_quantiles_ordered(l: &fjr_plant_node::latency::LatencySummary) {
+    let q = [l.median_us, l.p99_us, l.p999_us, l.max_us].map(Option::unwrap);
+    assert!(q[0] > 0.0 && q.windows(2).all(|w| w[0] <= w[1]), "{l:?}");
+}
+
 /// The plant measures, in the loop, the time from publishing each state to receiving the command
 /// that answers it. Lockstep never steps unanswered: every state of the run is answered and none
 /// misses its period; the quantiles are ordered.
@@ -102,8 +108,7 @@ fn lockstep_measures_state_to_command_latency_of_every_state() {
     let l = r.plant.latency;
     // states k = 0..=1000, the final one included (its answer is awaited at the end)
     assert_eq!((l.states, l.answered, l.missed), (1001, 1001, 0), "{l:?}");
-    let q = [l.median_us, l.p99_us, l.p999_us, l.max_us].map(Option::unwrap);
-    assert!(q[0] > 0.0 && q.windows(2).all(|w| w[0] <= w[1]), "{l:?}");
+    assert_quantiles_ordered(&l);
 }
 
 /// In realtime the same figures come from the wall-clock loop, counted from the first answer on
@@ -123,8 +128,7 @@ fn realtime_measures_state_to_command_latency_and_missed_periods() {
     assert_eq!(l.states, r.plant.counters.steps + 1, "{l:?}");
     assert!(l.answered > 0 && l.answered <= l.states, "{l:?}");
     assert!(l.missed < l.states, "{l:?}");
-    let q = [l.median_us, l.p99_us, l.p999_us, l.max_us].map(Option::unwrap);
-    assert!(q[0] > 0.0 && q.windows(2).all(|w| w[0] <= w[1]), "{l:?}");
+    assert_quantiles_ordered(&l);
 }
 
 #[test]
