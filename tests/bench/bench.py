@@ -1,0 +1,1014 @@
+#!/usr/bin/env python3
+"""The fjr benchmark (issue 9): `scripts/bench [--quick] [--parts ...] [--json FILE]`.
+
+Runs, each in a DDS domain of its own and inside a loopback-only network namespace (it re-executes
+itself under `scripts/netns` when a non-loopback interface is up, or refuses with `--no-reexec`):
+
+  1 pair      fjr_plant_node + fjr_controller_node, two processes, realtime 1 kHz: the plant's in-loop
+              state -> command latency and missed periods (its exit line), its period error (/diagnostics)
+  2 rclpy     the same plant answered by tests/bench/rclpy_pd.py (rclpy motor PD)
+  3 floor     raw UDP round trip of a JointState-sized payload between two processes
+              (examples/udp_floor.rs), paced at 1 kHz, and back to back
+  4 lockstep  simulated s per wall s: (a) `fjr launch --lockstep` (one process),
+              (b) plant + controller processes with clock_mode:=lockstep, timed on /clock
+  5 scale     N robot pairs (-r __ns:=/robotK) in one domain, realtime 1 kHz
+  6 rate      control_rate 1, 2, 4 kHz, one pair
+
+and prints a table and writes JSON (default target/bench/bench.json). Logs of every process go to
+target/bench/logs/<date>/. Every process is stopped with SIGINT and waited for; leftovers are killed
+on the way out. Build first: `cargo build --release -q --bins --examples` (or pass --build).
+"""
+import argparse
+import datetime
+import json
+import math
+import os
+import re
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+NETNS = REPO / "scripts" / "netns"
+PAPER = REPO / "config" / "paper.yaml"
+RELEASE = REPO / "target" / "release"
+PLANT = RELEASE / "fjr_plant_node"
+CONTROLLER = RELEASE / "fjr_controller_node"
+FJR = RELEASE / "fjr"
+UDP_FLOOR = RELEASE / "examples" / "udp_floor"
+RCLPY_PD = REPO / "tests" / "bench" / "rclpy_pd.py"
+PARTS = ["pair", "rclpy", "floor", "lockstep", "scale", "rate"]
+PART_NUMBERS = {str(i + 1): p for i, p in enumerate(PARTS)}
+
+
+# ----------------------------------------------------------------------------------------------
+# isolation
+
+
+def interfaces():
+    """Network interfaces of this network namespace (/proc/net/dev follows the namespace)."""
+    try:
+        text = Path("/proc/net/dev").read_text()
+    except OSError:
+        return None
+    return [l.split(":", 1)[0].strip() for l in text.splitlines()[2:] if ":" in l]
+
+
+def non_loopback_up():
+    """Non-loopback interfaces that are up (all of them when `ip` cannot tell)."""
+    names = interfaces()
+    if names is None:
+        return ["<unknown: /proc/net/dev unreadable>"]
+    up = []
+    for n in names:
+        if n == "lo":
+            continue
+        try:
+            out = subprocess.run(["ip", "-o", "link", "show", "dev", n], capture_output=True, text=True,
+                                 timeout=5).stdout
+            flags = re.search(r"<([^>]*)>", out)
+            if flags is None or "UP" in flags.group(1).split(","):
+                up.append(n)
+        except (OSError, subprocess.SubprocessError):
+            up.append(n)
+    return up
+
+
+def ensure_isolated(argv, no_reexec):
+    up = non_loopback_up()
+    if not up:
+        return
+    if no_reexec or os.environ.get("FJR_BENCH_REEXEC") == "1":
+        sys.stderr.write(
+            f"bench: refusing to run: non-loopback network interface(s) up: {', '.join(up)}.\n"
+            f"       DDS would discover and talk over them. Run it in a loopback-only network namespace:\n"
+            f"       scripts/netns scripts/bench {' '.join(argv)}\n")
+        sys.exit(2)
+    sys.stderr.write(f"bench: non-loopback interface(s) up ({', '.join(up)}): re-running under scripts/netns\n")
+    sys.stderr.flush()
+    env = dict(os.environ, FJR_BENCH_REEXEC="1")
+    os.execvpe(str(NETNS), [str(NETNS), sys.executable, str(Path(__file__).resolve()), *argv], env)
+
+
+# ----------------------------------------------------------------------------------------------
+# processes
+
+
+class PartTimeout(Exception):
+    pass
+
+
+class Proc:
+    """One child process, output in files; stopped with SIGINT, killed if it does not stop."""
+
+    live = []
+    use_setpriv = None
+
+    def __init__(self, name, argv, env, logdir):
+        if Proc.use_setpriv is None:
+            Proc.use_setpriv = subprocess.run(["setpriv", "--pdeathsig", "TERM", "true"],
+                                              capture_output=True).returncode == 0 if _which("setpriv") else False
+        self.name = name
+        self.argv = [str(a) for a in argv]
+        self.out_path = logdir / f"{name}.stdout"
+        self.err_path = logdir / f"{name}.stderr"
+        self._out = open(self.out_path, "wb")
+        self._err = open(self.err_path, "wb")
+        # setpriv --pdeathsig: the child gets SIGTERM should the bench itself die without cleaning up.
+        full = (["setpriv", "--pdeathsig", "TERM", "--"] if Proc.use_setpriv else []) + self.argv
+        self.started = time.monotonic()
+        self.popen = subprocess.Popen(full, env=env, stdin=subprocess.DEVNULL, stdout=self._out,
+                                      stderr=self._err, cwd=REPO, start_new_session=True)
+        self.returncode = None
+        self.how = None
+        Proc.live.append(self)
+
+    def stdout(self):
+        return self.out_path.read_text(errors="replace")
+
+    def stderr(self):
+        return self.err_path.read_text(errors="replace")
+
+    def alive(self):
+        return self.popen.poll() is None
+
+    def interrupt(self):
+        if self.popen.poll() is None:
+            try:
+                self.popen.send_signal(signal.SIGINT)
+            except ProcessLookupError:
+                pass
+
+    def stop(self, timeout=15.0):
+        """SIGINT, wait up to `timeout` s, then SIGKILL. Returns the exit code."""
+        if self.returncode is not None:
+            return self.returncode
+        if self.popen.poll() is None:
+            self.interrupt()
+            self.how = "SIGINT"
+            try:
+                self.popen.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait()
+                self.how = f"killed: no exit {timeout:.0f} s after SIGINT"
+        else:
+            self.how = self.how or "exited by itself"
+        self.returncode = self.popen.returncode
+        self._out.close()
+        self._err.close()
+        if self in Proc.live:
+            Proc.live.remove(self)
+        return self.returncode
+
+    @classmethod
+    def stop_all(cls, procs=None, timeout=15.0):
+        procs = list(cls.live if procs is None else procs)
+        for p in procs:
+            p.interrupt()
+        deadline = time.monotonic() + timeout
+        for p in procs:
+            p.stop(max(0.5, deadline - time.monotonic()))
+
+    @classmethod
+    def kill_leftovers(cls):
+        for p in list(cls.live):
+            try:
+                p.stop(5.0)
+            except Exception:  # noqa: BLE001 - last-ditch cleanup
+                try:
+                    p.popen.kill()
+                except Exception:  # noqa: BLE001
+                    pass
+
+
+def _which(cmd):
+    return any(os.access(os.path.join(d, cmd), os.X_OK) for d in os.environ.get("PATH", "").split(os.pathsep))
+
+
+def wait_for_log(procs, pattern, timeout, what):
+    """Waits until every proc's stderr (or stdout) matches `pattern`; raises on timeout or exit."""
+    rx = re.compile(pattern)
+    deadline = time.monotonic() + timeout
+    pending = list(procs)
+    while pending:
+        for p in list(pending):
+            if rx.search(p.stderr()) or rx.search(p.stdout()):
+                pending.remove(p)
+            elif not p.alive():
+                raise RuntimeError(f"{p.name} exited with {p.popen.returncode} before {what}; "
+                                   f"stderr tail:\n{tail(p.stderr())}")
+        if pending and time.monotonic() > deadline:
+            raise RuntimeError(f"timeout ({timeout:.0f} s) waiting for {what} of "
+                               f"{', '.join(p.name for p in pending)}")
+        if pending:
+            time.sleep(0.05)
+
+
+def sleep_watching(procs, seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        for p in procs:
+            if not p.alive():
+                raise RuntimeError(f"{p.name} exited early with {p.popen.returncode}; stderr tail:\n"
+                                   f"{tail(p.stderr())}")
+        time.sleep(min(0.2, max(0.0, end - time.monotonic())))
+
+
+def tail(text, n=8):
+    lines = [l for l in text.splitlines() if "udp_sender" not in l]
+    return "\n".join(lines[-n:])
+
+
+# ----------------------------------------------------------------------------------------------
+# parsing
+
+
+def _num(s):
+    if s is None or s in ("-", ""):
+        return None
+    try:
+        return float(s)
+    except ValueError:
+        return None
+
+
+def parse_plant_exit(text):
+    """The plant's last `stopped at t = ...` line, field by field (a missing field is None)."""
+    lines = [l for l in text.splitlines() if "stopped at t =" in l]
+    if not lines:
+        return None
+    line = lines[-1]
+    us = r"\s*(?:µs|us|μs)"
+
+    def f(rx):
+        m = re.search(rx, line)
+        return _num(m.group(1)) if m else None
+
+    r = {
+        "t_s": f(r"stopped at t = ([-+\d.eE]+) s"),
+        "steps": f(r"after (\d+) steps"),
+        "commands": f(r"(\d+) commands"),
+        "rejected": f(r"(\d+) rejected"),
+        "refused_by_dds": f(r"(\d+) samples refused"),
+        "writers_replaced": f(r"(\d+) writers replaced"),
+        "median_us": f(r"median ([-\d.]+)" + us),
+        "p99_us": f(r"p99 ([-\d.]+)" + us),
+        "p999_us": f(r"p99\.9 ([-\d.]+)" + us),
+        "max_us": f(r"max ([-\d.]+)" + us),
+        "missed_per_mille": f(r"([-\d.]+)\s*‰"),
+    }
+    for k in ("steps", "commands", "rejected", "refused_by_dds", "writers_replaced"):
+        if r[k] is not None:
+            r[k] = int(r[k])
+    # The plant's histogram has 1 µs buckets up to 10 ms and one overflow count: a quantile that
+    # falls in the overflow is reported as the maximum. Such a quantile is only known to be > 10 ms.
+    for k in ("median_us", "p99_us", "p999_us"):
+        r[k.replace("_us", "_in_overflow")] = r[k] is not None and r[k] > HISTOGRAM_RANGE_US
+    r["line"] = line.split("]: ", 1)[-1]
+    return r
+
+
+HISTOGRAM_RANGE_US = 10_000  # fjr_plant_node::latency::{BUCKETS, BUCKET_NS}
+
+LAUNCH_RX = re.compile(r"fjr launch: (\d+) states observed over ([\d.]+) s of scenario time in ([\d.]+) s wall "
+                       r"\(([\d.]+)x real time\)")
+
+
+def parse_launch(text):
+    m = LAUNCH_RX.search(text)
+    if not m:
+        return None
+    r = {"states": int(m.group(1)), "sim_s": float(m.group(2)), "wall_s": float(m.group(3)),
+         "x_real_time_printed": float(m.group(4))}
+    r["x_real_time"] = r["sim_s"] / r["wall_s"] if r["wall_s"] > 0 else None
+    lat = re.search(r"median (\S+) µs, p99 (\S+) µs, p99\.9 (\S+) µs, max (\S+) µs; (\d+) of (\d+) periods missed", text)
+    if lat:
+        r.update(median_us=_num(lat.group(1)), p99_us=_num(lat.group(2)), p999_us=_num(lat.group(3)),
+                 max_us=_num(lat.group(4)), missed=int(lat.group(5)), periods=int(lat.group(6)))
+    return r
+
+
+# ----------------------------------------------------------------------------------------------
+# rclpy in the bench process: /diagnostics and /clock
+
+
+class Ros:
+    """An rclpy context + node in `domain`, spun in a background thread."""
+
+    def __init__(self, domain, diagnostics=True, clock_until=None):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("fjr_bench", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.lock = threading.Lock()
+        self.windows = []  # (wall, hardware_id, {key: value})
+        self.clock_first = None  # (wall, sim) of the first /clock > 0
+        self.clock_last = None
+        self.clock_reached = threading.Event()
+        self.clock_count = 0
+        self.clock_until = clock_until
+        if diagnostics:
+            from diagnostic_msgs.msg import DiagnosticArray
+            self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, QoSProfile(depth=10))
+        if clock_until is not None:
+            from rosgraph_msgs.msg import Clock
+            self.node.create_subscription(Clock, "/clock", self._on_clock,
+                                          QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self._stop = False
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        while not self._stop:
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: BLE001 - context shut down under us
+                if self._stop:
+                    return
+                raise
+
+    def _on_diag(self, msg):
+        now = time.monotonic()
+        with self.lock:
+            for s in msg.status:
+                if s.name.endswith("simulation loop"):
+                    self.windows.append((now, s.hardware_id, {kv.key: kv.value for kv in s.values}))
+
+    def _on_clock(self, msg):
+        now = time.monotonic()
+        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self.clock_count += 1
+        if t > 0 and self.clock_first is None:
+            self.clock_first = (now, t)
+        if self.clock_first is not None:
+            self.clock_last = (now, t)
+        if self.clock_until is not None and t >= self.clock_until:
+            self.clock_reached.set()
+
+    def plant_windows(self):
+        with self.lock:
+            return list(self.windows)
+
+    def close(self):
+        self._stop = True
+        self.thread.join(2.0)
+        try:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+        finally:
+            self.rclpy.try_shutdown(context=self.context)
+
+
+def period_error(windows, control_rate):
+    """Plant loop timing per plant from its /diagnostics windows while running (the first running
+    window, which holds discovery, is dropped)."""
+    per = {}
+    for _, hw, v in windows:
+        per.setdefault(hw, []).append(v)
+    out = {}
+    for hw, ws in per.items():
+        running = [w for w in ws if w.get("phase") == "running"]
+        if len(running) > 1:
+            running = running[1:]
+        mean_l = [_num(w.get("mean_lateness_us")) for w in running]
+        max_l = [_num(w.get("max_lateness_us")) for w in running]
+        rates = [_num(w.get("loop_rate_hz")) for w in running]
+        mean_l = [x for x in mean_l if x is not None]
+        max_l = [x for x in max_l if x is not None]
+        rates = [x for x in rates if x is not None]
+        out[hw or "?"] = {
+            "windows": len(running),
+            "mean_lateness_us": statistics.fmean(mean_l) if mean_l else None,
+            "max_lateness_us": max(max_l) if max_l else None,
+            "loop_rate_hz_mean": statistics.fmean(rates) if rates else None,
+            "loop_rate_hz_min": min(rates) if rates else None,
+            "loop_rate_hz_max": max(rates) if rates else None,
+            # missed periods of the same windows (the exit line's figure covers the whole run)
+            "missed_per_mille_steady": (1000.0 * sum(_num(w.get("missed_periods")) or 0 for w in running)
+                                        / max(1.0, sum(_num(w.get("states_published")) or 0 for w in running))
+                                        if running else None),
+            "missed_per_mille_window_max": max((_num(w.get("missed_per_mille")) or 0 for w in running),
+                                               default=None),
+            "rate_error_per_mille_max": (max(abs(r - control_rate) for r in rates) / control_rate * 1000
+                                         if rates else None),
+        }
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# the parts
+
+
+class Bench:
+    def __init__(self, args, logdir):
+        self.args = args
+        self.logdir = logdir
+        self.domain = args.domain_base
+        self.results = {}
+
+    def next_domain(self):
+        d = self.domain
+        self.domain += 1
+        if d > 232:
+            raise RuntimeError("ran out of ROS domain ids (> 232): lower --domain-base")
+        return d
+
+    def env(self, domain):
+        e = dict(os.environ)
+        e["ROS_DOMAIN_ID"] = str(domain)
+        e["PYTHONUNBUFFERED"] = "1"
+        return e
+
+    def node_argv(self, exe, params=None, ns=None):
+        argv = [exe, "--ros-args", "--params-file", PAPER]
+        for k, v in (params or {}).items():
+            argv += ["-p", f"{k}:={v}"]
+        if ns:
+            argv += ["-r", f"__ns:={ns}"]
+        return argv
+
+    def log(self, msg):
+        print(f"[bench {time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+    # -- realtime scenario, shared by parts 1, 2, 5, 6
+
+    def realtime(self, label, pairs=1, controller="ours", duration=60.0, rate=1000.0):
+        domain = self.next_domain()
+        env = self.env(domain)
+        d = self.logdir / label
+        d.mkdir(parents=True, exist_ok=True)
+        params = {} if rate == 1000.0 else {"control_rate": rate}
+        ros = None
+        plants, ctrls = [], []
+        res = {"label": label, "domain": domain, "pairs": pairs, "controller": controller, "control_rate_hz": rate,
+               "duration_s": duration}
+        try:
+            ros = Ros(domain, diagnostics=True)
+            for k in range(1, pairs + 1):
+                ns = f"/robot{k}" if pairs > 1 else None
+                tag = f"robot{k}_" if pairs > 1 else ""
+                plants.append(Proc(f"{tag}plant", self.node_argv(PLANT, params, ns), env, d))
+                if controller == "ours":
+                    ctrls.append(Proc(f"{tag}controller", self.node_argv(CONTROLLER, params, ns), env, d))
+                else:
+                    argv = [sys.executable, RCLPY_PD] + (["--ros-args", "-r", f"__ns:={ns}"] if ns else [])
+                    ctrls.append(Proc(f"{tag}rclpy_pd", argv, env, d))
+            wait_for_log(plants, r": running \(t = ", self.args.discovery_timeout + 2 * pairs,
+                         "the first torque command")
+            t0 = time.monotonic()
+            sleep_watching(plants + ctrls, duration)
+            res["measured_wall_s"] = time.monotonic() - t0
+        finally:
+            # Plants first (their summary covers the run with the controllers still answering).
+            Proc.stop_all(plants)
+            Proc.stop_all(ctrls)
+            windows = ros.plant_windows() if ros else []
+            if ros:
+                ros.close()
+        res["exit_codes"] = {p.name: p.returncode for p in plants + ctrls}
+        res["plants"] = {}
+        for p in plants:
+            r = parse_plant_exit(p.stderr())
+            if r is None:
+                raise RuntimeError(f"{p.name}: no `stopped at t =` line; stderr tail:\n{tail(p.stderr())}")
+            res["plants"][p.name] = r
+        res["timing"] = period_error(windows, rate)
+        ps = list(res["plants"].values())
+        res["missed_per_mille_max"] = max((p["missed_per_mille"] or 0.0) for p in ps)
+        medians = [p["median_us"] for p in ps if p["median_us"] is not None]
+        res["median_us_max"] = max(medians) if medians else None
+        if pairs == 1:
+            res.update({k: ps[0][k] for k in ("median_us", "p99_us", "p999_us", "max_us", "missed_per_mille")})
+            t = next(iter(res["timing"].values()), {})
+            res.update({k: t.get(k) for k in ("mean_lateness_us", "max_lateness_us", "loop_rate_hz_mean",
+                                               "loop_rate_hz_min", "loop_rate_hz_max", "missed_per_mille_steady",
+                                               "missed_per_mille_window_max")})
+        bad = {n: c for n, c in res["exit_codes"].items() if c != 0}
+        if bad:
+            res["warnings"] = [f"non-zero exit: {bad}"]
+        return res
+
+    def part_pair(self):
+        return self.realtime("1_pair", duration=self.args.duration)
+
+    def part_rclpy(self):
+        return self.realtime("2_rclpy", controller="rclpy", duration=self.args.duration)
+
+    def part_floor(self):
+        size = self.args.floor_size or cdr_size()
+        d = self.logdir / "3_floor"
+        d.mkdir(parents=True, exist_ok=True)
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+        s.close()
+        addr = f"127.0.0.1:{port}"
+        server = Proc("udp_server", [UDP_FLOOR, "server", "--bind", addr], dict(os.environ), d)
+        res = {"payload_bytes": size, "payload": "sensor_msgs/JointState CDR (2 joints, empty frame_id), "
+               "incl. 4-byte encapsulation header, measured with rclpy serialize_message"}
+        try:
+            wait_for_log([server], "echoing", 10, "the echo server")
+            runs = [("paced", self.args.floor_rate, self.args.floor_count),
+                    ("back_to_back", 0.0, self.args.floor_count)]
+            for name, rate, count in runs:
+                timeout = (count / rate if rate > 0 else count * 0.01) + 60
+                argv = [UDP_FLOOR, "client", "--server", addr, "--size", size, "--count", count, "--rate", rate]
+                cp = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=timeout, cwd=REPO)
+                (d / f"client_{name}.stdout").write_text(cp.stdout + cp.stderr)
+                if cp.returncode != 0:
+                    raise RuntimeError(f"udp_floor client ({name}) exit {cp.returncode}: {cp.stderr.strip()}")
+                line = next((l for l in cp.stdout.splitlines() if l.startswith("json: ")), None)
+                if line is None:
+                    raise RuntimeError(f"udp_floor client ({name}): no json line in {cp.stdout!r}")
+                r = json.loads(line[len("json: "):])
+                r["line"] = next((l for l in cp.stdout.splitlines() if l.startswith("udp_floor:")), "")
+                res[name] = r
+            subprocess.run([str(UDP_FLOOR), "client", "--server", addr, "--count", "0", "--warmup", "0", "--quit"],
+                           capture_output=True, timeout=10)
+        finally:
+            server.stop(5)
+        res.update({k: res["paced"][k] for k in ("median_us", "p99_us", "p999_us", "max_us")})
+        return res
+
+    def part_lockstep(self):
+        sim = self.args.lockstep_sim
+        res = {"sim_s": sim}
+        # (a) one process
+        d = self.logdir / "4a_lockstep_launch"
+        d.mkdir(parents=True, exist_ok=True)
+        domain = self.next_domain()
+        p = Proc("fjr_launch", [FJR, "launch", "--lockstep", "--duration", sim], self.env(domain), d)
+        try:
+            p.popen.wait(60 + 5 * sim)
+        except subprocess.TimeoutExpired:
+            pass
+        finally:
+            p.stop(10)
+        a = parse_launch(p.stdout() + p.stderr())
+        if a is None:
+            raise RuntimeError(f"fjr launch --lockstep: no summary line (exit {p.returncode}); "
+                               f"tail:\n{tail(p.stdout() + p.stderr())}")
+        a["domain"] = domain
+        a["exit_code"] = p.returncode
+        res["one_process"] = a
+        # (b) two processes, timed on /clock
+        d = self.logdir / "4b_lockstep_two_processes"
+        d.mkdir(parents=True, exist_ok=True)
+        domain = self.next_domain()
+        env = self.env(domain)
+        ros = Ros(domain, diagnostics=False, clock_until=sim)
+        procs = []
+        b = {"domain": domain}
+        try:
+            t_start = time.monotonic()
+            plant = Proc("plant", self.node_argv(PLANT, {"clock_mode": "lockstep"}), env, d)
+            procs = [plant]
+            # The controller only once our /clock subscriber hears the plant (it republishes its
+            # unanswered state 0, and /clock 0, every 20 ms), so that we see the clock from its start.
+            deadline = time.monotonic() + self.args.discovery_timeout
+            while ros.clock_count == 0:
+                if not plant.alive():
+                    raise RuntimeError(f"plant exited with {plant.popen.returncode}: {tail(plant.stderr())}")
+                if time.monotonic() > deadline:
+                    raise RuntimeError("the bench's /clock subscriber never heard the lockstep plant")
+                time.sleep(0.02)
+            ctrl = Proc("controller", self.node_argv(CONTROLLER, {"clock_mode": "lockstep"}), env, d)
+            procs.append(ctrl)
+            deadline = time.monotonic() + self.args.discovery_timeout + 10 * sim
+            while not ros.clock_reached.wait(0.2):
+                for q in procs:
+                    if not q.alive():
+                        raise RuntimeError(f"{q.name} exited with {q.popen.returncode}: {tail(q.stderr())}")
+                if time.monotonic() > deadline:
+                    raise RuntimeError(f"/clock did not reach {sim} s in time (last {ros.clock_last}, "
+                                       f"{ros.clock_count} /clock samples)")
+            t_end = ros.clock_last[0]
+        finally:
+            Proc.stop_all(procs)
+            ros.close()
+        (w0, s0), (w1, s1) = ros.clock_first, ros.clock_last
+        b.update(sim_first_s=s0, sim_last_s=s1, wall_s=w1 - w0, wall_incl_start_s=t_end - t_start,
+                 x_real_time=(s1 - s0) / (w1 - w0) if w1 > w0 else None, clock_samples_seen=ros.clock_count,
+                 exit_codes={q.name: q.returncode for q in procs})
+        b["plant"] = parse_plant_exit(procs[0].stderr())
+        res["two_processes"] = b
+        return res
+
+    def part_scale(self):
+        runs = []
+        for n in self.args.scale_n:
+            self.log(f"scale: {n} pair(s), {self.args.scale_duration:g} s")
+            r = self.realtime(f"5_scale_{n}", pairs=n, duration=self.args.scale_duration)
+            r["pass"] = r["missed_per_mille_max"] < self.args.threshold
+            runs.append(r)
+            self.log(f"scale: {n} pair(s): max missed {r['missed_per_mille_max']:.2f} ‰ "
+                     f"({'pass' if r['pass'] else 'FAIL'})")
+            if not r["pass"] and self.args.scale_stop_early:
+                break
+        ok = [r["pairs"] for r in runs if r["pass"]]
+        largest = 0
+        for r in runs:  # the largest N such that it and every smaller N tried passed
+            if not r["pass"]:
+                break
+            largest = r["pairs"]
+        return {"runs": runs, "threshold_per_mille": self.args.threshold, "largest_n_all_pass": largest,
+                "passing_n": ok}
+
+    def part_rate(self):
+        runs = []
+        for rate in self.args.rates:
+            self.log(f"rate: {rate:g} Hz, {self.args.rate_duration:g} s")
+            r = self.realtime(f"6_rate_{int(rate)}", rate=rate, duration=self.args.rate_duration)
+            r["pass"] = r["missed_per_mille_max"] < self.args.threshold
+            runs.append(r)
+            self.log(f"rate: {rate:g} Hz: missed {r['missed_per_mille_max']:.2f} ‰ ({'pass' if r['pass'] else 'FAIL'})")
+        ok = [r["control_rate_hz"] for r in runs if r["pass"]]
+        return {"runs": runs, "threshold_per_mille": self.args.threshold,
+                "highest_rate_hz_pass": max(ok) if ok else None}
+
+    def expected_seconds(self, part):
+        a = self.args
+        start = a.discovery_timeout + 20
+        return {
+            "pair": a.duration + start,
+            "rclpy": a.duration + start,
+            "floor": 2 * a.floor_count / max(a.floor_rate, 1) + 60,
+            "lockstep": 2 * (60 + 5 * a.lockstep_sim) + a.discovery_timeout,
+            "scale": sum(a.scale_duration + start + 5 * n for n in a.scale_n),
+            "rate": len(a.rates) * (a.rate_duration + start),
+        }[part]
+
+    def run(self, part):
+        budget = self.args.part_timeout or self.expected_seconds(part) + 60
+        self.log(f"part {PARTS.index(part) + 1} ({part}): timeout {budget:.0f} s")
+        t0 = time.monotonic()
+
+        def on_alarm(signum, frame):
+            raise PartTimeout(f"part {part} exceeded its timeout of {budget:.0f} s")
+
+        old = signal.signal(signal.SIGALRM, on_alarm)
+        signal.alarm(int(math.ceil(budget)))
+        try:
+            r = getattr(self, f"part_{part}")()
+            r["ok"] = True
+        except (PartTimeout, RuntimeError, subprocess.SubprocessError, OSError, ValueError, KeyError,
+                TypeError) as e:
+            r = {"ok": False, "error": f"{type(e).__name__}: {e}"}
+            self.log(f"part {part} FAILED: {e}")
+        finally:
+            signal.alarm(0)
+            signal.signal(signal.SIGALRM, old)
+            Proc.kill_leftovers()
+        r["bench_wall_s"] = round(time.monotonic() - t0, 2)
+        self.results[part] = r
+        self.log(f"part {part} done in {r['bench_wall_s']:.0f} s")
+        return r
+
+
+def cdr_size():
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    m = JointState()
+    m.header.stamp.sec, m.header.stamp.nanosec = 1_765_000_000, 123_456_789
+    m.name = ["joint1", "joint2"]
+    m.position = m.velocity = m.effort = [0.1, 0.2]
+    return len(serialize_message(m))
+
+
+# ----------------------------------------------------------------------------------------------
+# report
+
+
+def machine_info():
+    cpu = None
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    mem = None
+    try:
+        kb = int(re.search(r"MemTotal:\s+(\d+)", Path("/proc/meminfo").read_text()).group(1))
+        mem = round(kb / 1024 / 1024, 1)
+    except (OSError, AttributeError):
+        pass
+
+    def run(argv):
+        try:
+            return subprocess.run(argv, capture_output=True, text=True, cwd=REPO, timeout=10).stdout.strip() or None
+        except (OSError, subprocess.SubprocessError):
+            return None
+
+    u = os.uname()
+    return {
+        "cpu_model": cpu or platform_processor(),
+        "cores": os.cpu_count(),
+        "cores_usable": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+        "memory_gib": mem,
+        "kernel": f"{u.sysname} {u.release}",
+        "machine": u.machine,
+        "python": sys.version.split()[0],
+        "rustc": run(["rustc", "--version"]),
+        "git_head": run(["git", "rev-parse", "HEAD"]),
+        "git_dirty": bool(run(["git", "status", "--porcelain", "--untracked-files=no"])),
+    }
+
+
+def platform_processor():
+    import platform
+    return platform.processor() or None
+
+
+def fmt(x, nd=0, dash="-"):
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return dash
+    return f"{x:.{nd}f}"
+
+
+def fmt_q(x):
+    """A latency quantile of the plant: beyond the histogram's range it is only a lower bound."""
+    if x is not None and x > HISTOGRAM_RANGE_US:
+        return f">{HISTOGRAM_RANGE_US}"
+    return fmt(x)
+
+
+def ratio(a, b):
+    if a is None or b is None or b == 0 or (isinstance(a, float) and math.isnan(a)):
+        return None
+    return a / b
+
+
+def render(report):
+    R = report["results"]
+    m = report["machine"]
+    o = report["options"]
+    out = []
+    out.append(f"fjr bench — {report['date']} — {m['cpu_model']}, {m['cores']} cores, {m['kernel']}, "
+               f"HEAD {(m['git_head'] or '?')[:12]}{' (+ uncommitted changes)' if m['git_dirty'] else ''}"
+               f"{' — QUICK MODE' if o['quick'] else ''}")
+    out.append("")
+    hdr = (f"{'run':<44} {'dur':>6} {'median':>7} {'p99':>7} {'p99.9':>7} {'max':>7} {'missed':>8} "
+           f"{'steady':>7} {'late mean':>9} {'late max':>9} {'loop rate':>16}")
+    out.append("state -> command latency in the plant's loop [µs] and missed periods [‰] (plant's exit line: the "
+               "whole run); steady = missed [‰] in the /diagnostics windows after the first;")
+    out.append("plant wake-up lateness after its deadlines [µs] and loop rate [Hz] (min–max over the 1 s windows); "
+               "✗ = a plant missed >= the threshold")
+    out.append(hdr)
+    out.append("-" * len(hdr))
+
+    def row(name, r, dur, mark=""):
+        if not r.get("ok", True) and "error" in r:
+            out.append(f"{name:<44} FAILED: {r['error'][:200]}")
+            return
+        rate = (f"{fmt(r.get('loop_rate_hz_min'), 1)}–{fmt(r.get('loop_rate_hz_max'), 1)}"
+                if r.get("loop_rate_hz_min") is not None else "-")
+        q = fmt if r.get("floor") else fmt_q
+        out.append(f"{name:<44} {dur:>6} {q(r.get('median_us')):>7} {q(r.get('p99_us')):>7} "
+                   f"{q(r.get('p999_us')):>7} {fmt(r.get('max_us')):>7} {fmt(r.get('missed_per_mille'), 2):>8} "
+                   f"{fmt(r.get('missed_per_mille_steady'), 2):>7} "
+                   f"{fmt(r.get('mean_lateness_us')):>9} {fmt(r.get('max_lateness_us')):>9} {rate:>16}{mark}")
+
+    if "pair" in R:
+        row("1 fjr plant <-> fjr controller, 1 kHz", R["pair"], f"{o['duration']:g} s")
+    if "rclpy" in R:
+        row("2 fjr plant <-> rclpy motor PD, 1 kHz", R["rclpy"], f"{o['duration']:g} s")
+    if "floor" in R:
+        f = R["floor"]
+        if f.get("ok"):
+            for name, key in ((f"3 UDP floor, {f['payload_bytes']} B, paced {o['floor_rate']:g} Hz", "paced"),
+                              (f"3 UDP floor, {f['payload_bytes']} B, back to back", "back_to_back")):
+                r = dict(f[key])
+                r["missed_per_mille"] = None
+                r["floor"] = True
+                r["lost"] = f[key]["lost"]
+                row(name, r, f"{f[key]['count']}")
+            out.append(f"{'':<44} (round trip send -> echo -> recv, two processes; 'dur' = pings; lost: "
+                       f"{f['paced']['lost']} / {f['back_to_back']['lost']})")
+        else:
+            row("3 UDP floor", f, "")
+    for part, key, rows in (("scale", "pairs", "5 scale: {} pair(s), 1 kHz (worst plant)"),
+                            ("rate", "control_rate_hz", "6 rate: {:g} Hz, one pair")):
+        if part not in R:
+            continue
+        if not R[part].get("ok"):
+            row(rows.split(":")[0], R[part], "")
+            continue
+        for r in R[part]["runs"]:
+            t = list(r["timing"].values())
+            worst = {
+                "median_us": max((p["median_us"] or 0) for p in r["plants"].values()),
+                "p99_us": max((p["p99_us"] or 0) for p in r["plants"].values()),
+                "p999_us": max((p["p999_us"] or 0) for p in r["plants"].values()),
+                "max_us": max((p["max_us"] or 0) for p in r["plants"].values()),
+                "missed_per_mille": r["missed_per_mille_max"],
+                "missed_per_mille_steady": max(((x["missed_per_mille_steady"] or 0) for x in t), default=None),
+                "mean_lateness_us": max((x["mean_lateness_us"] or 0) for x in t) if t else None,
+                "max_lateness_us": max((x["max_lateness_us"] or 0) for x in t) if t else None,
+                "loop_rate_hz_min": min((x["loop_rate_hz_min"] or 0) for x in t) if t else None,
+                "loop_rate_hz_max": max((x["loop_rate_hz_max"] or 0) for x in t) if t else None,
+            }
+            dur = o["scale_duration"] if part == "scale" else o["rate_duration"]
+            row(rows.format(r[key]), worst, f"{dur:g} s", "" if r["pass"] else "  ✗")
+    out.append("")
+    if "scale" in R and R["scale"].get("ok"):
+        s = R["scale"]
+        per = "; ".join(f"N={r['pairs']}: " + ", ".join(fmt(p["missed_per_mille"], 2)
+                                                     for p in r["plants"].values()) for r in s["runs"])
+        out.append(f"scale: missed ‰ per plant — {per}")
+        out.append(f"scale: largest N with every plant under {s['threshold_per_mille']:g} ‰: "
+                   f"{s['largest_n_all_pass']} (of N tried: {', '.join(str(r['pairs']) for r in s['runs'])})")
+    if "rate" in R and R["rate"].get("ok"):
+        s = R["rate"]
+        hi = s["highest_rate_hz_pass"]
+        out.append(f"rate: highest control rate with under {s['threshold_per_mille']:g} ‰ missed: "
+                   f"{fmt(hi) + ' Hz' if hi else 'none of ' + ', '.join(fmt(r['control_rate_hz']) for r in s['runs'])}")
+    if "lockstep" in R:
+        s = R["lockstep"]
+        if s.get("ok"):
+            a, b = s["one_process"], s["two_processes"]
+            out.append(f"lockstep (a) one process, `fjr launch --lockstep`: {a['sim_s']:.3f} s simulated in "
+                       f"{a['wall_s']:.2f} s wall = {fmt(a['x_real_time'], 2)}x real time "
+                       f"(latency median {fmt(a.get('median_us'))} µs, max {fmt(a.get('max_us'))} µs)")
+            lat = b.get("plant") or {}
+            out.append(f"lockstep (b) two processes, timed on /clock: {b['sim_last_s'] - b['sim_first_s']:.3f} s "
+                       f"simulated in {b['wall_s']:.2f} s wall = {fmt(b['x_real_time'], 2)}x real time "
+                       f"({b['wall_incl_start_s']:.2f} s incl. start-up and discovery; latency median "
+                       f"{fmt(lat.get('median_us'))} µs, max {fmt(lat.get('max_us'))} µs)")
+        else:
+            out.append(f"lockstep: FAILED: {s.get('error')}")
+    out.append(f"(>{HISTOGRAM_RANGE_US}: the quantile fell beyond the plant's 10 ms latency histogram, "
+               f"which reports such quantiles as the maximum)")
+    if report.get("interrupted"):
+        out.append("INTERRUPTED: the part that was running is missing")
+    rt = report["ratios"]
+    if rt:
+        out.append("")
+        out.append("ratios: " + "; ".join(f"{k} = {fmt(v, 2)}" for k, v in rt.items()))
+    for part, r in R.items():
+        for w in r.get("warnings", []) if isinstance(r, dict) else []:
+            out.append(f"warning ({part}): {w}")
+    return "\n".join(out)
+
+
+def ratios(R):
+    r = {}
+    pair, rc, fl = R.get("pair", {}), R.get("rclpy", {}), R.get("floor", {})
+    if pair.get("ok") and rc.get("ok"):
+        r["median ours/rclpy"] = ratio(pair["median_us"], rc["median_us"])
+        r["missed ours/rclpy"] = ratio(pair["missed_per_mille"], rc["missed_per_mille"])
+    if pair.get("ok") and fl.get("ok"):
+        r["median ours/floor"] = ratio(pair["median_us"], fl["median_us"])
+    if rc.get("ok") and fl.get("ok"):
+        r["median rclpy/floor"] = ratio(rc["median_us"], fl["median_us"])
+    return r
+
+
+# ----------------------------------------------------------------------------------------------
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(prog="scripts/bench", description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="parts: " + ", ".join(f"{i + 1}={p}" for i, p in enumerate(PARTS)))
+    ap.add_argument("--quick", action="store_true",
+                    help="short durations for trying it out (5 s runs, 3000 pings, N = 1, 2, rates 1, 2 kHz)")
+    ap.add_argument("--parts", default=",".join(PARTS),
+                    help="comma-separated parts, by name or number (default: all)")
+    ap.add_argument("--json", type=Path, default=REPO / "target" / "bench" / "bench.json")
+    ap.add_argument("--duration", type=float, help="seconds of parts 1 and 2 (default 60; quick 5)")
+    ap.add_argument("--floor-count", type=int, help="pings of part 3 (default 60000; quick 3000)")
+    ap.add_argument("--floor-rate", type=float, default=1000.0, help="ping rate of part 3's paced run [Hz]")
+    ap.add_argument("--floor-size", type=int, help="payload bytes (default: the measured JointState CDR size)")
+    ap.add_argument("--lockstep-sim", type=float, default=12.0, help="simulated seconds of part 4")
+    ap.add_argument("--scale-n", help="pair counts of part 5 (default 1,2,4,8; quick 1,2)")
+    ap.add_argument("--scale-duration", type=float, help="seconds per N (default 20; quick 5)")
+    ap.add_argument("--scale-stop-early", action="store_true",
+                    help="stop part 5 at the first N where a plant misses >= the threshold")
+    ap.add_argument("--rates", help="control rates of part 6 [Hz] (default 1000,2000,4000; quick 1000,2000)")
+    ap.add_argument("--rate-duration", type=float, help="seconds per rate (default 20; quick 5)")
+    ap.add_argument("--threshold", type=float, default=1.0, help="missed-period threshold [‰] of parts 5, 6")
+    ap.add_argument("--discovery-timeout", type=float, default=30.0,
+                    help="seconds to wait for a plant's first command")
+    ap.add_argument("--part-timeout", type=float, help="override every part's timeout [s]")
+    ap.add_argument("--domain-base", type=int, default=150, help="first ROS_DOMAIN_ID (one per scenario)")
+    ap.add_argument("--build", action="store_true", help="cargo build --release -q --bins --examples first")
+    ap.add_argument("--render", type=Path, metavar="JSON",
+                    help="only print the table of an earlier run's JSON (runs nothing)")
+    ap.add_argument("--no-reexec", action="store_true",
+                    help="refuse (exit 2) instead of re-running under scripts/netns when not isolated")
+    a = ap.parse_args(argv)
+    q = a.quick
+    a.duration = a.duration if a.duration is not None else (5.0 if q else 60.0)
+    a.floor_count = a.floor_count if a.floor_count is not None else (3000 if q else 60000)
+    a.scale_duration = a.scale_duration if a.scale_duration is not None else (5.0 if q else 20.0)
+    a.rate_duration = a.rate_duration if a.rate_duration is not None else (5.0 if q else 20.0)
+    a.scale_n = [int(x) for x in (a.scale_n or ("1,2" if q else "1,2,4,8")).split(",") if x.strip()]
+    a.rates = [float(x) for x in (a.rates or ("1000,2000" if q else "1000,2000,4000")).split(",") if x.strip()]
+    parts = []
+    for p in a.parts.split(","):
+        p = p.strip()
+        if not p:
+            continue
+        p = PART_NUMBERS.get(p[0], p) if p[0].isdigit() else p
+        if p not in PARTS:
+            ap.error(f"unknown part {p!r} (parts: {', '.join(PARTS)} or 1-6)")
+        if p not in parts:
+            parts.append(p)
+    a.part_list = parts
+    return a
+
+
+def main(argv):
+    args = parse_args(argv)
+    if args.render:
+        print(render(json.loads(args.render.read_text())))
+        return 0
+    ensure_isolated(argv, args.no_reexec)
+    if args.build:
+        subprocess.run(["cargo", "build", "--release", "-q", "--bins", "--examples"], cwd=REPO, check=True)
+    need = {PLANT, CONTROLLER}
+    if "floor" in args.part_list:
+        need.add(UDP_FLOOR)
+    if "lockstep" in args.part_list:
+        need.add(FJR)
+    missing = [str(p) for p in sorted(need) if not os.access(p, os.X_OK)]
+    if missing:
+        sys.stderr.write(f"bench: missing binaries: {', '.join(missing)}\n"
+                         f"       build them: cargo build --release -q --bins --examples\n")
+        return 2
+    date = datetime.datetime.now(datetime.timezone.utc).astimezone()
+    logdir = REPO / "target" / "bench" / "logs" / date.strftime("%Y%m%d-%H%M%S")
+    logdir.mkdir(parents=True, exist_ok=True)
+    bench = Bench(args, logdir)
+
+    def on_term(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    # SIGINT explicitly too: started in the background by a non-interactive shell, we would inherit
+    # it ignored (and hand that on to the children, which must stop on it).
+    signal.signal(signal.SIGINT, on_term)
+    signal.signal(signal.SIGTERM, on_term)
+    signal.signal(signal.SIGHUP, on_term)
+    print(f"bench: parts {', '.join(args.part_list)}; logs in {logdir.relative_to(REPO)}", flush=True)
+    t0 = time.monotonic()
+    interrupted = False
+    try:
+        for part in args.part_list:
+            bench.run(part)
+    except KeyboardInterrupt:
+        interrupted = True
+        print("\nbench: interrupted; stopping processes", flush=True)
+    finally:
+        Proc.kill_leftovers()
+    opts = {k: v for k, v in vars(args).items() if k not in ("json",)}
+    report = {
+        "date": date.isoformat(timespec="seconds"),
+        "machine": machine_info(),
+        "options": {**opts, "part_list": args.part_list},
+        "isolated": not non_loopback_up(),
+        "interfaces": interfaces(),
+        "bench_wall_s": round(time.monotonic() - t0, 1),
+        "interrupted": interrupted,
+        "results": bench.results,
+        "ratios": ratios(bench.results),
+        "log_dir": str(logdir.relative_to(REPO)),
+        "notes": {
+            "latency": "plant-side, in the loop: from publishing state k to receiving the command stamped k",
+            "missed": "periods whose answer was not there when the next state went out",
+            "lateness": "plant wake-up after each absolute deadline, /diagnostics windows while running, first "
+                        "running window (discovery) dropped",
+            "floor": "UDP round trip send->echo->recv between two processes on loopback; paced run at "
+                     "--floor-rate, back-to-back run as fast as possible",
+            "lockstep_b": "simulated time per wall time between the first /clock > 0 and the first /clock >= sim_s, "
+                          "as seen by a best-effort rclpy /clock subscriber in the bench process",
+        },
+    }
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(report, indent=2, default=str) + "\n")
+    print()
+    print(render(report))
+    print(f"\njson: {args.json}")
+    failed = [p for p, r in bench.results.items() if not r.get("ok")]
+    if failed:
+        print(f"bench: parts failed: {', '.join(failed)}", file=sys.stderr)
+    return 130 if interrupted else (1 if failed else 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
