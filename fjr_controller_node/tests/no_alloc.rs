@@ -35,7 +35,7 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn answering_a_state_allocates_nothing_in_steady_state() {
     let mut logic = ControllerLogic::new(&ParamSet::defaults(CONTROLLER_PARAMS)).unwrap();
-    let mut period = |k: i64, logic: &mut ControllerLogic| {
+    let period = |k: i64, logic: &mut ControllerLogic| {
         let t = k as f64 * 1e-3;
         let q = Vector2::new(0.1 * t.sin(), 0.05 * t.cos());
         let f = Vector2::new(if (2.0..3.0).contains(&t) { 3.0 } else { 0.0 }, 0.0);

@@ -47,7 +47,7 @@ fn a_control_period_allocates_nothing_in_steady_state() {
     }
     let mut logic = PlantLogic::new(&p).unwrap();
     let mut answers = AnswerTracker::default();
-    let mut period = |k: u64, logic: &mut PlantLogic, answers: &mut AnswerTracker| {
+    let period = |k: u64, logic: &mut PlantLogic, answers: &mut AnswerTracker| {
         let now = k as f64 * 1e-3;
         let at = k * 1_000_000;
         answers.publishing(k as i64, at);
