@@ -3,17 +3,23 @@
 //! answer missed (not there when the next state went out, so the zero-order hold reused the old
 //! command). Fixed-size, allocation-free: cheap enough to stay on in every clock mode.
 
-/// Width of one histogram bucket \[ns\].
+/// Width of one fine histogram bucket \[ns\].
 pub const BUCKET_NS: u64 = 1_000;
-/// Buckets: 1 µs each, up to 10 ms; longer latencies go to one overflow count (their maximum is
-/// still exact).
+/// Fine buckets: 1 µs each, up to 10 ms.
 pub const BUCKETS: usize = 10_000;
+/// Width of one coarse bucket \[ns\]: 1 ms, from 10 ms up to 1 s.
+pub const COARSE_BUCKET_NS: u64 = 1_000_000;
+/// Coarse buckets; longer latencies go to one overflow count (their maximum is still exact).
+pub const COARSE_BUCKETS: usize = 990;
+const FINE_END_NS: u64 = BUCKET_NS * BUCKETS as u64;
 
-/// A latency histogram with 1 µs buckets up to 10 ms, an overflow count and the exact maximum.
-/// Quantiles are exact to the bucket (the upper edge of the bucket holding the quantile).
+/// A latency histogram with 1 µs buckets up to 10 ms, 1 ms buckets up to 1 s, an overflow count
+/// and the exact maximum. Quantiles are exact to the bucket (the upper edge of the bucket holding
+/// the quantile, capped by the maximum).
 #[derive(Clone)]
 pub struct Histogram {
     counts: Box<[u32; BUCKETS]>,
+    coarse: Box<[u32; COARSE_BUCKETS]>,
     overflow: u64,
     n: u64,
     max_ns: u64,
@@ -23,6 +29,7 @@ impl Default for Histogram {
     fn default() -> Self {
         Self {
             counts: Box::new([0; BUCKETS]),
+            coarse: Box::new([0; COARSE_BUCKETS]),
             overflow: 0,
             n: 0,
             max_ns: 0,
@@ -43,9 +50,14 @@ impl std::fmt::Debug for Histogram {
 impl Histogram {
     /// Records one latency \[ns\].
     pub fn record(&mut self, ns: u64) {
-        match usize::try_from(ns / BUCKET_NS) {
-            Ok(b) if b < BUCKETS => self.counts[b] = self.counts[b].saturating_add(1),
-            _ => self.overflow += 1,
+        let bump = |c: &mut u32| *c = c.saturating_add(1);
+        if ns < FINE_END_NS {
+            bump(&mut self.counts[(ns / BUCKET_NS) as usize]);
+        } else {
+            match usize::try_from((ns - FINE_END_NS) / COARSE_BUCKET_NS) {
+                Ok(b) if b < COARSE_BUCKETS => bump(&mut self.coarse[b]),
+                _ => self.overflow += 1,
+            }
         }
         self.n += 1;
         self.max_ns = self.max_ns.max(ns);
@@ -68,11 +80,21 @@ impl Histogram {
             return None;
         }
         let rank = ((q * self.n as f64).ceil() as u64).clamp(1, self.n);
+        let fine = self
+            .counts
+            .iter()
+            .enumerate()
+            .map(|(b, &c)| (c, (b as u64 + 1) * BUCKET_NS));
+        let coarse = self
+            .coarse
+            .iter()
+            .enumerate()
+            .map(|(b, &c)| (c, FINE_END_NS + (b as u64 + 1) * COARSE_BUCKET_NS));
         let mut seen = 0u64;
-        for (b, &c) in self.counts.iter().enumerate() {
+        for (c, upper) in fine.chain(coarse) {
             seen += u64::from(c);
             if seen >= rank {
-                return Some(((b as u64 + 1) * BUCKET_NS).min(self.max_ns));
+                return Some(upper.min(self.max_ns));
             }
         }
         Some(self.max_ns) // in the overflow
@@ -81,6 +103,7 @@ impl Histogram {
     /// Empties the histogram (no allocation).
     pub fn clear(&mut self) {
         self.counts.fill(0);
+        self.coarse.fill(0);
         self.overflow = 0;
         self.n = 0;
         self.max_ns = 0;
@@ -263,14 +286,25 @@ mod tests {
     }
 
     #[test]
-    fn overflow_keeps_the_count_and_the_maximum() {
+    fn long_latencies_have_millisecond_buckets_then_overflow() {
         let mut h = Histogram::default();
         h.record(100_000);
-        h.record(50_000_000); // 50 ms, beyond the buckets
-        assert_eq!(h.quantile_ns(0.5), Some(101_000));
-        assert_eq!(h.quantile_ns(1.0), Some(50_000_000));
+        for _ in 0..8 {
+            h.record(50_400_000); // 50.4 ms: the coarse bucket [50, 51) ms
+        }
+        h.record(5_000_000_000); // 5 s, beyond the buckets
+        assert_eq!(h.quantile_ns(0.1), Some(101_000));
+        assert_eq!(h.quantile_ns(0.5), Some(51_000_000));
+        assert_eq!(h.quantile_ns(0.9), Some(51_000_000));
+        assert_eq!(
+            h.quantile_ns(1.0),
+            Some(5_000_000_000),
+            "the overflow: the exact maximum"
+        );
         h.clear();
         assert_eq!((h.count(), h.max_ns(), h.quantile_ns(0.5)), (0, 0, None));
+        h.record(10_000_000); // exactly 10 ms: the first coarse bucket
+        assert_eq!(h.quantile_ns(0.5), Some(10_000_000));
     }
 
     #[test]

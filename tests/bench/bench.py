@@ -266,15 +266,15 @@ def parse_plant_exit(text):
     for k in ("steps", "commands", "rejected", "refused_by_dds", "writers_replaced"):
         if r[k] is not None:
             r[k] = int(r[k])
-    # The plant's histogram has 1 µs buckets up to 10 ms and one overflow count: a quantile that
-    # falls in the overflow is reported as the maximum. Such a quantile is only known to be > 10 ms.
+    # The plant's histogram has 1 µs buckets up to 10 ms, 1 ms buckets up to 1 s and one overflow
+    # count: a quantile that falls in the overflow is reported as the maximum, only known to be > 1 s.
     for k in ("median_us", "p99_us", "p999_us"):
         r[k.replace("_us", "_in_overflow")] = r[k] is not None and r[k] > HISTOGRAM_RANGE_US
     r["line"] = line.split("]: ", 1)[-1]
     return r
 
 
-HISTOGRAM_RANGE_US = 10_000  # fjr_plant_node::latency::{BUCKETS, BUCKET_NS}
+HISTOGRAM_RANGE_US = 1_000_000  # fjr_plant_node::latency: fine to 10 ms, coarse (1 ms) to 1 s
 
 LAUNCH_RX = re.compile(r"fjr launch: (\d+) states observed over ([\d.]+) s of scenario time in ([\d.]+) s wall "
                        r"\(([\d.]+)x real time\)")
@@ -852,7 +852,7 @@ def render(report):
                        f"{fmt(lat.get('median_us'))} µs, max {fmt(lat.get('max_us'))} µs)")
         else:
             out.append(f"lockstep: FAILED: {s.get('error')}")
-    out.append(f"(>{HISTOGRAM_RANGE_US}: the quantile fell beyond the plant's 10 ms latency histogram, "
+    out.append(f"(>{HISTOGRAM_RANGE_US}: the quantile fell beyond the plant's 1 s latency histogram, "
                f"which reports such quantiles as the maximum)")
     if report.get("interrupted"):
         out.append("INTERRUPTED: the part that was running is missing")
