@@ -130,14 +130,30 @@ pub struct LatencySummary {
 }
 
 impl LatencySummary {
+    /// States judged missed or not: all but the newest, which has not had its chance yet.
+    pub fn judged(&self) -> u64 {
+        self.states.saturating_sub(1)
+    }
+
     /// Missed periods per thousand states judged.
     pub fn missed_per_mille(&self) -> f64 {
-        let judged = self.states.saturating_sub(1); // the newest has not had its chance yet
-        if judged == 0 {
-            0.0
-        } else {
-            1000.0 * self.missed as f64 / judged as f64
+        match self.judged() {
+            0 => 0.0,
+            judged => 1000.0 * self.missed as f64 / judged as f64,
         }
+    }
+
+    /// `median 339 µs, p99 1537 µs, p99.9 5575 µs, max 28693 µs` in whole µs, `-` for a figure
+    /// without answers: the text of the run summaries.
+    pub fn quantiles(&self) -> String {
+        let us = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |x| format!("{x:.0}"));
+        format!(
+            "median {} µs, p99 {} µs, p99.9 {} µs, max {} µs",
+            us(self.median_us),
+            us(self.p99_us),
+            us(self.p999_us),
+            us(self.max_us)
+        )
     }
 }
 

@@ -7,23 +7,18 @@ fn main() -> ExitCode {
     fjr_ros::cli::run_node_main(&DECL, |ctx, id, params, stop| async move {
         let node = PlantNode::new(&ctx, id, params)?;
         let s = node.run(stop, None).await?;
-        let l = &s.latency;
-        let us = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |x| format!("{x:.0}"));
         log::info!(
             "stopped at t = {:.3} s after {} steps ({} commands, {} rejected; \
-             {} samples refused by DDS, {} writers replaced); state -> command: median {} µs, \
-             p99 {} µs, p99.9 {} µs, max {} µs; {:.2} ‰ of periods missed their answer",
+             {} samples refused by DDS, {} writers replaced); state -> command: {}; \
+             {:.2} ‰ of periods missed their answer",
             s.t,
             s.counters.steps,
             s.counters.commands,
             s.counters.rejected_commands,
             s.publishers.failed,
             s.publishers.rebuilds,
-            us(l.median_us),
-            us(l.p99_us),
-            us(l.p999_us),
-            us(l.max_us),
-            l.missed_per_mille()
+            s.latency.quantiles(),
+            s.latency.missed_per_mille()
         );
         Ok(())
     })

@@ -88,17 +88,12 @@ pub fn launch_summary(r: &LaunchResult, wall: f64) -> String {
         p.steps, p.commands, p.rejected_commands, p.watchdog_trips, c.answered, c.rejected
     );
     let l = &r.plant.latency;
-    let us = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |x| format!("{x:.0}"));
     let _ = writeln!(
         s,
-        "  state -> command (plant, in the loop): median {} µs, p99 {} µs, p99.9 {} µs, max {} µs; \
-         {} of {} periods missed their answer ({:.2} ‰)",
-        us(l.median_us),
-        us(l.p99_us),
-        us(l.p999_us),
-        us(l.max_us),
+        "  state -> command (plant, in the loop): {}; {} of {} periods missed their answer ({:.2} ‰)",
+        l.quantiles(),
         l.missed,
-        l.states.saturating_sub(1),
+        l.judged(),
         l.missed_per_mille()
     );
     let dds = r.plant.publishers + r.controller.publishers;
