@@ -32,7 +32,8 @@
 //! - [`params`]: ROS 2 parameters, params files and typed access (enums spelled once,
 //!   `declare_params!`); [`config`]: each node's one declaration, from which come its spec table,
 //!   its typed parameters and its settings ([`config::PlantSettings`], [`config::ControllerSettings`]).
-//! - [`sim`]: the offline closed loop; [`metrics`]: what a run is judged by.
+//! - [`sim`]: the offline closed loop; [`metrics`]: what a run is judged by; [`passivity`]: the
+//!   paper's passivity inequality, Eq.(50), evaluated on a run.
 #![warn(missing_docs)]
 
 pub mod config;
@@ -43,6 +44,7 @@ pub mod integrator;
 pub mod metrics;
 pub mod model;
 pub mod params;
+pub mod passivity;
 pub mod plant;
 pub mod sim;
 

@@ -5,7 +5,7 @@
 //! τₖ, and the plant integrates over \[tₖ, tₖ₊₁\] with τₖ held and f_e(t) evaluated at every RK4 stage.
 
 use crate::config::{controller_config, plant_config, ScenarioParams};
-use crate::controller::{Controller, ControllerConfig, Measurement, Mode, Output};
+use crate::controller::{Controller, ControllerConfig, ControllerState, Measurement, Mode, Output};
 use crate::force::ForceSchedule;
 use crate::model::FjrState;
 use crate::params::ParamError;
@@ -112,6 +112,21 @@ pub fn check_divergence(s: &Sample) -> Option<String> {
 
 /// Runs the scenario, handing every sample to `record`; returns the divergence if one stopped it.
 pub fn run(sc: &Scenario, mut record: impl FnMut(&Sample)) -> Option<Divergence> {
+    run_with_state(sc, |s, _| record(s))
+}
+
+/// Runs the scenario like [`run`] (the same loop, the same results bit for bit), also handing
+/// `record` the controller's state as it was when the period's update began.
+///
+/// For the unified law this is the state the period's terms were computed from: the observer's φ,
+/// which no [`Sample`] carries, is `state.phi` (the observer starts with φ = 0, the state's default,
+/// Eq.(20)); [`crate::passivity`] needs it for the term ½ zᵀBz, z = θ̇ − φ, of Eq.(37). θ̂_d and the
+/// estimates as the period used them are in the sample's terms (before the first update the state's
+/// θ̂_d is not yet set).
+pub fn run_with_state(
+    sc: &Scenario,
+    mut record: impl FnMut(&Sample, &ControllerState),
+) -> Option<Divergence> {
     let mut plant = Plant::new(sc.plant.clone());
     let mut ctrl = Controller::new(sc.controller.clone());
     let dt = sc.controller.dt;
@@ -127,6 +142,7 @@ pub fn run(sc: &Scenario, mut record: impl FnMut(&Sample)) -> Option<Divergence>
             dtheta: x.dtheta,
             f_e,
         };
+        let before = *ctrl.state();
         let out = ctrl.update(&m);
         let s = Sample {
             t,
@@ -134,7 +150,7 @@ pub fn run(sc: &Scenario, mut record: impl FnMut(&Sample)) -> Option<Divergence>
             f_e,
             out,
         };
-        record(&s);
+        record(&s, &before);
         if let Some(reason) = check_divergence(&s) {
             return Some(Divergence { t, reason });
         }
