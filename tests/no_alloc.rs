@@ -1,7 +1,8 @@
 //! The control hot path allocates nothing in steady state, in both nodes, counted by a global
 //! allocator that counts every allocation of this test binary:
-//! - the controller: a state's three parts in, the answer out (`ControllerLogic::input`, the
-//!   unified law Eqs.(6)–(25) with its observer and adaptation), through a force event;
+//! - the controller: a state in, the answer out, whole (`ControllerLogic::measurement`, what
+//!   `dynamic_joint_states` gives) and as three parts (`ControllerLogic::input`), the unified law
+//!   Eqs.(6)–(25) with its observer and adaptation, through a force event;
 //! - the plant: a command in, one control period integrated (RK4 substeps, force schedule, joint
 //!   limits, watchdog), and its latency accounted (`AnswerTracker`, the fixed histograms).
 //!
@@ -11,6 +12,7 @@
 
 use fjr_controller_node::logic::{ControllerLogic, Part};
 use fjr_core::config::{CONTROLLER_PARAMS, PLANT_PARAMS};
+use fjr_core::controller::Measurement;
 use fjr_core::nalgebra::Vector2;
 use fjr_core::params::{ParamSet, ParamValue};
 use fjr_plant_node::latency::AnswerTracker;
@@ -41,11 +43,12 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn the_hot_path_of_both_nodes_allocates_nothing_in_steady_state() {
-    answering_a_state_allocates_nothing_in_steady_state();
+    answering_a_state_allocates_nothing_in_steady_state(true);
+    answering_a_state_allocates_nothing_in_steady_state(false);
     a_control_period_allocates_nothing_in_steady_state();
 }
 
-fn answering_a_state_allocates_nothing_in_steady_state() {
+fn answering_a_state_allocates_nothing_in_steady_state(whole: bool) {
     let mut logic = ControllerLogic::new(&ParamSet::defaults(CONTROLLER_PARAMS)).unwrap();
     let period = |k: i64, logic: &mut ControllerLogic| {
         let t = k as f64 * 1e-3;
@@ -58,6 +61,20 @@ fn answering_a_state_allocates_nothing_in_steady_state() {
             Part::Wrench(f),
             Part::Link(q, q * 0.5),
         ];
+        if whole {
+            let m = Measurement {
+                q,
+                dq: q * 0.5,
+                theta: q * 1.01,
+                dtheta: q * 0.5,
+                f_e: f,
+            };
+            assert!(
+                logic.measurement(stamp, m, t).is_some(),
+                "state {k} answered"
+            );
+            return;
+        }
         let mut answer = None;
         for i in 0..3 {
             answer = logic
@@ -74,7 +91,10 @@ fn answering_a_state_allocates_nothing_in_steady_state() {
         period(k, &mut logic); // through a force event (compliance and back)
     }
     let allocated = ALLOCATIONS.load(Ordering::Relaxed) - before;
-    assert_eq!(allocated, 0, "allocations in 4000 answered states");
+    assert_eq!(
+        allocated, 0,
+        "allocations in 4000 answered states (whole: {whole})"
+    );
 }
 
 fn a_control_period_allocates_nothing_in_steady_state() {

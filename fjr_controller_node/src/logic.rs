@@ -1,5 +1,6 @@
-//! The controller node's behaviour without transport or clock: assembling one measurement from the
-//! three state topics by stamp, answering each state exactly once (a repeated state gets the same
+//! The controller node's behaviour without transport or clock: taking one measurement per stamp,
+//! whole (`dynamic_joint_states`, [`ControllerLogic::measurement`]) or assembled from the three
+//! state topics ([`ControllerLogic::input`]), answering each state exactly once (a repeated state gets the same
 //! answer again, so a resend never advances the controller twice), stale-state detection, mode
 //! changes, runtime retuning.
 
@@ -12,7 +13,7 @@ use std::collections::BTreeMap;
 /// A stamp in nanoseconds (ROS time of the plant's state messages).
 pub type Stamp = i64;
 
-/// One of the three inputs of a measurement.
+/// One of the three inputs of a measurement (`state_input: separate_topics`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Part {
     /// joint_states: link position and velocity.
@@ -145,15 +146,22 @@ impl ControllerLogic {
         self.counters.rejected += 1;
     }
 
+    /// Feeds one validated whole measurement received at `now` (monotonic seconds): its answer, or
+    /// None for an out-of-order state or while stale on a repeated one.
+    pub fn measurement(&mut self, stamp: Stamp, m: Measurement, now: f64) -> Option<Answer> {
+        if !self.arrived(stamp, now) {
+            return None;
+        }
+        // States older than this one that are still pending (from the other input) are dropped.
+        self.pending.retain(|&s, _| s > stamp);
+        self.answer(stamp, m)
+    }
+
     /// Feeds one validated input received at `now` (monotonic seconds); returns the answer when this
     /// completes a measurement.
     pub fn input(&mut self, stamp: Stamp, part: Part, now: f64) -> Option<Answer> {
-        self.last_input_at = Some(now);
-        if let Some(last) = &self.last {
-            if stamp < last.stamp {
-                self.counters.out_of_order += 1;
-                return None;
-            }
+        if !self.arrived(stamp, now) {
+            return None;
         }
         let e = self.pending.entry(stamp).or_default();
         match part {
@@ -173,6 +181,8 @@ impl ControllerLogic {
             return None;
         };
         self.pending.remove(&stamp);
+        // States older than what is pending are dropped with the completed one.
+        self.pending.retain(|&s, _| s > stamp);
         let m = Measurement {
             q,
             dq,
@@ -180,6 +190,24 @@ impl ControllerLogic {
             dtheta,
             f_e,
         };
+        self.answer(stamp, m)
+    }
+
+    /// An input stamped `stamp` arrived at `now`: false (counted) when it is older than the last
+    /// state answered.
+    fn arrived(&mut self, stamp: Stamp, now: f64) -> bool {
+        self.last_input_at = Some(now);
+        match &self.last {
+            Some(last) if stamp < last.stamp => {
+                self.counters.out_of_order += 1;
+                false
+            }
+            _ => true,
+        }
+    }
+
+    /// The answer to the complete measurement `m` of `stamp` (not older than the last answered).
+    fn answer(&mut self, stamp: Stamp, m: Measurement) -> Option<Answer> {
         if let Some(last) = self.last.filter(|l| l.stamp == stamp && l.measurement == m) {
             // The plant published the same state again: repeat the same command.
             self.counters.repeated += 1;
@@ -195,8 +223,6 @@ impl ControllerLogic {
             self.stale = false;
             self.ctrl.restart();
         }
-        // States older than what is pending are dropped with the completed one.
-        self.pending.retain(|&s, _| s > stamp);
         let output = self.ctrl.update(&m);
         self.counters.answered += 1;
         if output.terms.saturated.iter().any(|&s| s) {
@@ -282,6 +308,37 @@ mod tests {
         // An older stamp is ignored.
         assert!(l.input(0, Part::Wrench(Vector2::zeros()), 0.03).is_none());
         assert_eq!(l.counters().out_of_order, 1);
+    }
+
+    #[test]
+    fn whole_measurements_are_answered_like_assembled_ones() {
+        let p = ParamSet::defaults(CONTROLLER_PARAMS);
+        let (mut whole, mut parted) = (
+            ControllerLogic::new(&p).unwrap(),
+            ControllerLogic::new(&p).unwrap(),
+        );
+        let z = Vector2::zeros();
+        for (k, f) in [(0, 0.0), (1, 3.0), (2, 3.0)] {
+            let f = Vector2::new(f, 0.0);
+            let m = Measurement {
+                q: Vector2::new(0.1, 0.0),
+                dq: z,
+                theta: Vector2::new(0.25, 0.03),
+                dtheta: z,
+                f_e: f,
+            };
+            let a = whole.measurement(k, m, 0.0).unwrap();
+            let b = parts(&mut parted, k, f, 0.0).unwrap();
+            assert_eq!(a, b, "stamp {k}");
+        }
+        assert_eq!(whole.mode(), Some(Mode::Compliance));
+        // The same state again repeats its answer; an older one is ignored.
+        let last = whole.last.unwrap();
+        let again = whole.measurement(2, last.measurement, 0.0).unwrap();
+        assert!(again.repeated && again.output == last.output);
+        assert!(whole.measurement(1, last.measurement, 0.0).is_none());
+        assert_eq!(whole.counters().out_of_order, 1);
+        assert_eq!(whole.counters().answered, 3);
     }
 
     #[test]

@@ -5,19 +5,23 @@ use crate::diagnostics::{self, ControllerReport, PublishTimes};
 use crate::logic::{Answer, ControllerLogic, Part, Stamp};
 use anyhow::Result;
 use fjr_core::config::{
-    controller_config, ControllerSettings, CONTROLLER_NODE, CONTROLLER_PARAMS, PLANT_PARAMS,
+    controller_config, ControllerSettings, StateInput, CONTROLLER_NODE, CONTROLLER_PARAMS,
+    PLANT_PARAMS,
 };
+use fjr_core::controller::Measurement;
 use fjr_core::params::ParamSet;
 use fjr_msgs::convert::{
-    controller_state, joint_state_pv, torque_command, wrench_force, BASE_FRAME,
+    controller_state, joint_state_pv, plant_measurement, torque_command, wrench_force, BASE_FRAME,
 };
-use fjr_msgs::{Float64MultiArray, JointState, StringMsg, Time, WrenchStamped};
+use fjr_msgs::{DynamicJointState, Float64MultiArray, JointState, StringMsg, Time, WrenchStamped};
 use fjr_ros::catalogue;
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
+use fjr_ros::realtime::Realtime;
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::shell::{NodeDecl, NodeShell};
-use fjr_ros::topics::accept;
+use fjr_ros::topics::take_one;
+use fjr_ros::wait::{on_own_thread, ReadyWait};
 use ros2_client::{Context, Subscription};
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
@@ -54,17 +58,114 @@ fjr_ros::repair_fields!(Outputs {
     ros2_control
 });
 
+/// Where the states come from (`state_input`): the subscriptions the loop waits on.
+enum Inputs {
+    /// `dynamic_joint_states`: one sample per period.
+    Dynamic(Subscription<DynamicJointState>),
+    /// `joint_states`, `motor_states`, `fjr/wrench`, matched by stamp.
+    Separate {
+        joint: Subscription<JointState>,
+        motor: Subscription<JointState>,
+        wrench: Subscription<WrenchStamped>,
+    },
+}
+
+/// One validated input.
+enum Input {
+    Whole(Measurement),
+    Part(Part),
+}
+
+impl Inputs {
+    fn new(shell: &mut NodeShell, input: StateInput) -> Result<Self> {
+        Ok(match input {
+            StateInput::DynamicJointStates => {
+                Inputs::Dynamic(shell.subscription(&catalogue::DYNAMIC_JOINT_STATES)?)
+            }
+            StateInput::SeparateTopics => Inputs::Separate {
+                joint: shell.subscription(&catalogue::JOINT_STATES)?,
+                motor: shell.subscription(&catalogue::MOTOR_STATES)?,
+                wrench: shell.subscription(&catalogue::WRENCH)?,
+            },
+        })
+    }
+
+    /// The topic the controller announces it waits on.
+    fn first_topic(&self) -> &'static str {
+        match self {
+            Inputs::Dynamic(_) => catalogue::DYNAMIC_JOINT_STATES.name,
+            Inputs::Separate { .. } => catalogue::JOINT_STATES.name,
+        }
+    }
+
+    /// Registers each subscription with `wait`, by index.
+    fn register(&mut self, wait: &mut ReadyWait) -> std::io::Result<()> {
+        match self {
+            Inputs::Dynamic(s) => wait.register(s, 0),
+            Inputs::Separate {
+                joint,
+                motor,
+                wrench,
+            } => {
+                wait.register(joint, 0)?;
+                wait.register(motor, 1)?;
+                wait.register(wrench, 2)
+            }
+        }
+    }
+
+    fn release(&mut self, wait: &ReadyWait) {
+        match self {
+            Inputs::Dynamic(s) => wait.release(s),
+            Inputs::Separate {
+                joint,
+                motor,
+                wrench,
+            } => {
+                wait.release(joint);
+                wait.release(motor);
+                wait.release(wrench);
+            }
+        }
+    }
+
+    /// The next pending sample of subscription `index` (its topic, and the input or why not).
+    fn take(&self, index: usize) -> Option<(&'static str, Result<(Time, Input), String>)> {
+        match (self, index) {
+            (Inputs::Dynamic(s), _) => take_one(s, |m| {
+                plant_measurement(m).map(|x| (m.header.stamp, Input::Whole(x)))
+            })
+            .map(|r| (catalogue::DYNAMIC_JOINT_STATES.name, r)),
+            (Inputs::Separate { joint, .. }, 0) => take_one(joint, |m| {
+                joint_state_pv(m).map(|(q, dq)| (m.header.stamp, Input::Part(Part::Link(q, dq))))
+            })
+            .map(|r| (catalogue::JOINT_STATES.name, r)),
+            (Inputs::Separate { motor, .. }, 1) => take_one(motor, |m| {
+                joint_state_pv(m)
+                    .map(|(th, dth)| (m.header.stamp, Input::Part(Part::Motor(th, dth))))
+            })
+            .map(|r| (catalogue::MOTOR_STATES.name, r)),
+            (Inputs::Separate { wrench, .. }, _) => take_one(wrench, |m| {
+                wrench_force(m, BASE_FRAME).map(|f| (m.header.stamp, Input::Part(Part::Wrench(f))))
+            })
+            .map(|r| (catalogue::WRENCH.name, r)),
+        }
+    }
+}
+
+/// How often the loop does its housekeeping (parameter changes, stale states, diagnostics).
+const HOUSEKEEPING: Duration = Duration::from_millis(10);
+
 /// The controller node. Its endpoints are declared before the shell, which holds the DDS node:
 /// fields drop in order, and endpoints must go first.
 pub struct ControllerNode {
     out: Outputs,
-    joint_sub: Subscription<JointState>,
-    motor_sub: Subscription<JointState>,
-    wrench_sub: Subscription<WrenchStamped>,
+    inputs: Inputs,
     shell: NodeShell,
     logic: ControllerLogic,
     last_stamp: Time,
     publish_times: PublishTimes,
+    started: Instant,
 }
 
 impl ControllerNode {
@@ -72,6 +173,7 @@ impl ControllerNode {
     pub fn new(ctx: &Context, id: NodeIdentity, params: ParamSet) -> Result<Self> {
         let settings = ControllerSettings::from_params(&params)?;
         let ros2_control = settings.ros2_control.clone();
+        let state_input = settings.state_input;
         let logic = ControllerLogic::from_settings(settings);
         let mut shell = NodeShell::new(ctx, &DECL, id, params)?;
         let out = Outputs {
@@ -85,65 +187,89 @@ impl ControllerNode {
         };
         Ok(Self {
             out,
-            joint_sub: shell.subscription(&catalogue::JOINT_STATES)?,
-            motor_sub: shell.subscription(&catalogue::MOTOR_STATES)?,
-            wrench_sub: shell.subscription(&catalogue::WRENCH)?,
+            inputs: Inputs::new(&mut shell, state_input)?,
             shell,
             logic,
             last_stamp: Time::ZERO,
             publish_times: PublishTimes::default(),
+            started: Instant::now(),
         })
     }
 
     /// Answers states until `stop` turns true.
-    pub async fn run(mut self, mut stop: watch::Receiver<bool>) -> Result<ControllerSummary> {
+    ///
+    /// The answer loop runs on a thread of its own, blocked on the state subscriptions and its
+    /// next housekeeping time at once ([`ReadyWait`]): a state is answered by the thread the DDS
+    /// reader wakes, with no executor in between.
+    pub async fn run(mut self, stop: watch::Receiver<bool>) -> Result<ControllerSummary> {
         self.shell.start();
         self.shell.log().info(format_args!(
             "{} controller, waiting for states on {}",
             self.logic.controller().config().law.as_str(),
             self.shell
                 .id()
-                .resolve(catalogue::JOINT_STATES.name)
+                .resolve(self.inputs.first_topic())
                 .unwrap_or_default()
         ));
-        let start = Instant::now();
-        let now = || start.elapsed().as_secs_f64();
-        let mut tick = tokio::time::interval(Duration::from_millis(10));
-        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        let (r, mut me) = on_own_thread("fjr-controller-loop", self, move |me: &mut Self| {
+            me.answer_loop(&stop)
+        })
+        .await?;
+        let summary = r.map(|()| ControllerSummary {
+            counters: me.logic.counters(),
+            publishers: me.shell.health(&me.out),
+        });
+        me.shell.stop_services().await;
+        summary
+    }
+
+    fn answer_loop(&mut self, stop: &watch::Receiver<bool>) -> Result<()> {
+        let shared = self.logic.settings().shared;
+        let realtime = Realtime::new(shared.realtime_priority, shared.realtime_cpu);
+        if let Err(e) = realtime.enter_loop() {
+            self.shell.log().warn(format_args!(
+                "{}: answer loop on normal scheduling ({e})",
+                realtime.describe()
+            ));
+        }
+        self.started = Instant::now();
+        let mut wait = ReadyWait::new()?;
+        self.inputs.register(&mut wait)?;
+        let mut next_housekeeping = Instant::now();
         let mut next_diag = 0.0;
-        loop {
-            let input = tokio::select! {
-                biased;
-                _ = stop.changed() => if *stop.borrow() { break } else { continue },
-                r = self.joint_sub.async_take() => (catalogue::JOINT_STATES.name, accept(r, |m| {
-                    joint_state_pv(m).map(|(q, dq)| (m.header.stamp, Part::Link(q, dq)))
-                })),
-                r = self.motor_sub.async_take() => (catalogue::MOTOR_STATES.name, accept(r, |m| {
-                    joint_state_pv(m).map(|(th, dth)| (m.header.stamp, Part::Motor(th, dth)))
-                })),
-                r = self.wrench_sub.async_take() => (catalogue::WRENCH.name, accept(r, |m| {
-                    wrench_force(m, BASE_FRAME).map(|f| (m.header.stamp, Part::Wrench(f)))
-                })),
-                _ = tick.tick() => {
-                    self.housekeeping(now(), &mut next_diag);
-                    continue;
-                }
-            };
-            match input {
-                (_, Ok((stamp, part))) => self.feed(stamp, part, now()),
-                (topic, Err(e)) => {
+        let result = loop {
+            let waited = wait.until(next_housekeeping, |index| self.drain(index));
+            if let Err(e) = waited {
+                break Err(e.into());
+            }
+            if *stop.borrow() {
+                break Ok(());
+            }
+            let now = self.now();
+            self.housekeeping(now, &mut next_diag);
+            next_housekeeping = (next_housekeeping + HOUSEKEEPING).max(Instant::now());
+        };
+        self.inputs.release(&wait);
+        result
+    }
+
+    /// Seconds since the loop started (the logic's clock).
+    fn now(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+
+    /// Takes every pending sample of subscription `index`, answering each state it completes.
+    fn drain(&mut self, index: usize) {
+        while let Some((topic, got)) = self.inputs.take(index) {
+            match got {
+                Ok((stamp, input)) => self.feed(stamp, input, self.now()),
+                Err(e) => {
                     self.logic.reject();
                     let n = self.logic.counters().rejected;
                     log_rejected(&format!("message on {topic}"), &e, n);
                 }
             }
         }
-        let summary = ControllerSummary {
-            counters: self.logic.counters(),
-            publishers: self.shell.health(&self.out),
-        };
-        self.shell.stop_services().await;
-        Ok(summary)
     }
 
     /// Every 10 ms: parameter changes, stale states, diagnostics.
@@ -168,12 +294,14 @@ impl ControllerNode {
         }
     }
 
-    fn feed(&mut self, stamp: Time, part: Part, t_received: f64) {
+    fn feed(&mut self, stamp: Time, input: Input, t_received: f64) {
         let was_stale = self.logic.is_stale();
-        let Some(a) = self
-            .logic
-            .input(stamp.as_nanos() as Stamp, part, t_received)
-        else {
+        let k = stamp.as_nanos() as Stamp;
+        let answer = match input {
+            Input::Whole(m) => self.logic.measurement(k, m, t_received),
+            Input::Part(part) => self.logic.input(k, part, t_received),
+        };
+        let Some(a) = answer else {
             return;
         };
         if was_stale && !self.logic.is_stale() {

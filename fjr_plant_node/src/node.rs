@@ -6,7 +6,7 @@ use crate::diagnostics::{self, LoopWindow, PlantReport, Timing};
 use crate::latency::{AnswerTracker, LatencySummary};
 use crate::logic::{Phase, PlantLogic, Settings};
 use crate::schedule::Lockstep;
-use anyhow::{Context as _, Result};
+use anyhow::Result;
 use fjr_core::config::{
     plant_config, ClockMode, PlantRuntime, PlantSettings, SharedSettings, CONTROLLER_PARAMS,
     PLANT_NODE, PLANT_PARAMS,
@@ -14,9 +14,10 @@ use fjr_core::config::{
 use fjr_core::nalgebra::Vector2;
 use fjr_core::params::ParamSet;
 use fjr_msgs::convert::{
-    joint_state, joint_state_effort, wrench_force, wrench_stamped, BASE_FRAME,
+    dynamic_joint_state, joint_state, joint_state_effort, wrench_force, wrench_stamped, PlantState,
+    BASE_FRAME,
 };
-use fjr_msgs::{JointState, Time, WrenchStamped};
+use fjr_msgs::{DynamicJointState, JointState, Time, WrenchStamped};
 use fjr_ros::catalogue;
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
@@ -24,12 +25,12 @@ use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::shell::{NodeDecl, NodeShell};
 use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
 use fjr_ros::topics::{accept, take_all};
+use fjr_ros::wait::on_own_thread;
 use ros2_client::{Context, MessageInfo, ReadResult, Subscription};
 use std::time::Instant;
 use tokio::sync::watch;
 
 mod loops;
-mod wait;
 
 /// The plant node's declaration: name, parameters, cross-parameter check.
 pub const DECL: NodeDecl = NodeDecl {
@@ -56,6 +57,7 @@ pub struct PlantSummary {
 
 /// The topics the plant publishes.
 struct Outputs {
+    dynamic: ResilientPublisher<DynamicJointState>,
     joint: ResilientPublisher<JointState>,
     motor: ResilientPublisher<JointState>,
     wrench: ResilientPublisher<WrenchStamped>,
@@ -63,6 +65,7 @@ struct Outputs {
 }
 
 fjr_ros::repair_fields!(Outputs {
+    dynamic,
     joint,
     motor,
     wrench,
@@ -103,6 +106,7 @@ impl PlantNode {
         let logic = PlantLogic::from_settings(settings);
         let mut shell = NodeShell::new(ctx, &DECL, id, params)?;
         let out = Outputs {
+            dynamic: shell.publisher(&catalogue::DYNAMIC_JOINT_STATES)?,
             joint: shell.publisher(&catalogue::JOINT_STATES)?,
             motor: shell.publisher(&catalogue::MOTOR_STATES)?,
             wrench: shell.publisher(&catalogue::WRENCH)?,
@@ -161,15 +165,10 @@ impl PlantNode {
             Timing::FollowingClock => self.run_following_clock(&mut stop, max_time).await,
             Timing::Realtime => {
                 // A thread of its own: sleeping to a deadline must not wait for the runtime.
-                let (tx, rx) = tokio::sync::oneshot::channel();
-                let mut me = self;
-                std::thread::Builder::new()
-                    .name("fjr-plant-loop".into())
-                    .spawn(move || {
-                        let r = me.run_realtime(&stop, max_time);
-                        let _ = tx.send((r, me));
-                    })?;
-                let (r, node) = rx.await.context("plant loop thread ended")?;
+                let (r, node) = on_own_thread("fjr-plant-loop", self, move |me: &mut Self| {
+                    me.run_realtime(&stop, max_time)
+                })
+                .await?;
                 self = node;
                 r
             }
@@ -192,10 +191,25 @@ impl PlantNode {
 
     fn publish_state(&mut self, stamp: Time, now: f64, tau: &Vector2<f64>) {
         self.shell.repair(&mut self.out);
-        self.answers.publishing(stamp.as_nanos(), self.wall_ns());
         let x = *self.logic.plant().state();
         let spring = self.logic.plant().spring_torque();
         let f = self.logic.measured_force(now);
+        // The controller's sample first: it answers from this one alone (the others are users').
+        // The latency clock starts as it is handed to DDS.
+        let sample = dynamic_joint_state(
+            stamp,
+            &PlantState {
+                q: x.q,
+                dq: x.dq,
+                spring,
+                theta: x.theta,
+                dtheta: x.dtheta,
+                tau: *tau,
+                f_e: f,
+            },
+        );
+        self.answers.publishing(stamp.as_nanos(), self.wall_ns());
+        self.out.dynamic.publish(sample);
         self.out
             .joint
             .publish(joint_state(stamp, &x.q, &x.dq, &spring));

@@ -27,14 +27,14 @@ use std::marker::PhantomData;
 use std::ops::Deref;
 
 use fjr_msgs::{
-    Clock, DiagnosticArray, Float64MultiArray, JointState, MessageDefinition, RosMessage,
-    StringMsg, WrenchStamped,
+    Clock, DiagnosticArray, DynamicJointState, Float64MultiArray, JointState, MessageDefinition,
+    RosMessage, StringMsg, WrenchStamped,
 };
 use ros2_client::{qos::Durability, Node, Publisher, QosProfile, Subscription};
 use serde::{de::DeserializeOwned, Serialize};
 
 use crate::{
-    context::{clock_publisher_qos, clock_qos, latched_qos, state_qos},
+    context::{clock_publisher_qos, clock_qos, control_qos, latched_qos, state_qos},
     names::NodeIdentity,
     resilient::ResilientPublisher,
     topics::{self, TopicError},
@@ -45,6 +45,11 @@ use crate::{
 pub enum QosKind {
     /// A stream of states, commands or reports: [`state_qos`] (reliable, keep-last 10, volatile).
     State,
+    /// A control stream of the 1 kHz loop (the plant's states, the torque command): offered as
+    /// [`state_qos`], so users' reliable subscribers (`ros2 topic echo`, rosbag2) receive every
+    /// sample; fjr's own subscriptions are [`control_qos`] (best-effort, keep-last 1): the loop
+    /// wants the newest sample, never one held back behind a retransmission.
+    Control,
     /// A latched value: [`latched_qos`] (reliable, keep-last 1, transient-local).
     Latched,
     /// `/clock`: offered with [`clock_publisher_qos`] (reliable, keep-last 1), subscribed with
@@ -54,12 +59,17 @@ pub enum QosKind {
 
 impl QosKind {
     /// Every kind, once.
-    pub const ALL: [QosKind; 3] = [QosKind::State, QosKind::Latched, QosKind::Clock];
+    pub const ALL: [QosKind; 4] = [
+        QosKind::State,
+        QosKind::Control,
+        QosKind::Latched,
+        QosKind::Clock,
+    ];
 
     /// The profile the publisher offers (what a bag records as `offered_qos_profiles`).
     pub fn offered(self) -> QosProfile {
         match self {
-            QosKind::State => state_qos(),
+            QosKind::State | QosKind::Control => state_qos(),
             QosKind::Latched => latched_qos(),
             QosKind::Clock => clock_publisher_qos(),
         }
@@ -69,6 +79,7 @@ impl QosKind {
     pub fn subscribed(self) -> QosProfile {
         match self {
             QosKind::State => state_qos(),
+            QosKind::Control => control_qos(),
             QosKind::Latched => latched_qos(),
             QosKind::Clock => clock_qos(),
         }
@@ -99,6 +110,8 @@ pub enum Role {
 pub enum MsgKind {
     /// `sensor_msgs/msg/JointState`
     JointState,
+    /// `control_msgs/msg/DynamicJointState`
+    DynamicJointState,
     /// `geometry_msgs/msg/WrenchStamped`
     WrenchStamped,
     /// `std_msgs/msg/String`
@@ -126,6 +139,7 @@ macro_rules! fjr_message {
 }
 fjr_message!(
     JointState => JointState,
+    DynamicJointState => DynamicJointState,
     WrenchStamped => WrenchStamped,
     StringMsg => String,
     Float64MultiArray => Float64MultiArray,
@@ -144,8 +158,9 @@ pub trait KindVisitor {
 
 impl MsgKind {
     /// Every kind, once.
-    pub const ALL: [MsgKind; 6] = [
+    pub const ALL: [MsgKind; 7] = [
         MsgKind::JointState,
+        MsgKind::DynamicJointState,
         MsgKind::WrenchStamped,
         MsgKind::String,
         MsgKind::Float64MultiArray,
@@ -157,6 +172,7 @@ impl MsgKind {
     pub fn visit<V: KindVisitor>(self, v: V) -> V::Output {
         match self {
             MsgKind::JointState => v.visit::<JointState>(),
+            MsgKind::DynamicJointState => v.visit::<DynamicJointState>(),
             MsgKind::WrenchStamped => v.visit::<WrenchStamped>(),
             MsgKind::String => v.visit::<StringMsg>(),
             MsgKind::Float64MultiArray => v.visit::<Float64MultiArray>(),
@@ -323,21 +339,34 @@ impl<M: FjrMessage> Topic<M> {
 
 use Role::{Controller, Plant, Ros2Control, User};
 
-/// `sensor_msgs/JointState` of the links: q, q̇, effort = spring torque K(θ−q). Plant → controller.
+/// The plant's whole measurement of a period in one sample, as ros2_control's
+/// joint_state_broadcaster publishes it (link and motor interfaces of each joint, the tip
+/// force/torque sensor; `fjr_msgs::convert::plant_state`). Plant → controller: what the controller
+/// answers (`state_input: dynamic_joint_states`, the default).
+pub const DYNAMIC_JOINT_STATES: Topic<DynamicJointState> = Topic::new(
+    "dynamic_joint_states",
+    QosKind::Control,
+    &[Plant],
+    &[Controller],
+);
+/// `sensor_msgs/JointState` of the links: q, q̇, effort = spring torque K(θ−q). Plant → users
+/// (and the controller with `state_input: separate_topics`).
 pub const JOINT_STATES: Topic<JointState> =
-    Topic::new("joint_states", QosKind::State, &[Plant], &[Controller]);
-/// `sensor_msgs/JointState` of the motors: θ, θ̇, effort = applied τ. Plant → controller.
+    Topic::new("joint_states", QosKind::Control, &[Plant], &[Controller]);
+/// `sensor_msgs/JointState` of the motors: θ, θ̇, effort = applied τ. Plant → users (and the
+/// controller with `state_input: separate_topics`).
 pub const MOTOR_STATES: Topic<JointState> =
-    Topic::new("motor_states", QosKind::State, &[Plant], &[Controller]);
-/// The external tip force the plant applies, frame `base_link`. Plant → controller.
+    Topic::new("motor_states", QosKind::Control, &[Plant], &[Controller]);
+/// The external tip force the plant applies, frame `base_link`. Plant → users (and the
+/// controller with `state_input: separate_topics`).
 pub const WRENCH: Topic<WrenchStamped> =
-    Topic::new("fjr/wrench", QosKind::State, &[Plant], &[Controller]);
+    Topic::new("fjr/wrench", QosKind::Control, &[Plant], &[Controller]);
 /// An injected tip force. Users → plant.
 pub const WRENCH_CMD: Topic<WrenchStamped> =
     Topic::new("fjr/wrench_cmd", QosKind::State, &[User], &[Plant]);
 /// The torque command, effort = τ, stamped with the state it answers. Controller → plant.
 pub const TORQUE_CMD: Topic<JointState> =
-    Topic::new("fjr/torque_cmd", QosKind::State, &[Controller], &[Plant]);
+    Topic::new("fjr/torque_cmd", QosKind::Control, &[Controller], &[Plant]);
 /// The controller's mode, on change, latched. Controller → users.
 pub const CONTROLLER_MODE: Topic<StringMsg> =
     Topic::new("fjr/controller/mode", QosKind::Latched, &[Controller], &[]);
@@ -360,7 +389,7 @@ pub const ROS2_CONTROL_COMMANDS: Topic<Float64MultiArray> = Topic::new(
 );
 
 /// The topics `fjr record` records, in its order.
-pub const RECORDED: [TopicInfo; 9] = [
+pub const RECORDED: [TopicInfo; 10] = [
     JOINT_STATES.info,
     MOTOR_STATES.info,
     WRENCH.info,
@@ -370,10 +399,11 @@ pub const RECORDED: [TopicInfo; 9] = [
     CONTROLLER_STATE.info,
     DIAGNOSTICS.info,
     CLOCK.info,
+    DYNAMIC_JOINT_STATES.info,
 ];
 
 /// Every fjr topic: [`RECORDED`], then the optional ros2_control output.
-pub const ALL: [TopicInfo; 10] = [
+pub const ALL: [TopicInfo; 11] = [
     JOINT_STATES.info,
     MOTOR_STATES.info,
     WRENCH.info,
@@ -383,6 +413,7 @@ pub const ALL: [TopicInfo; 10] = [
     CONTROLLER_STATE.info,
     DIAGNOSTICS.info,
     CLOCK.info,
+    DYNAMIC_JOINT_STATES.info,
     ROS2_CONTROL_COMMANDS.info,
 ];
 
@@ -412,7 +443,7 @@ mod tests {
                 .unwrap_or_else(|e| panic!("{}: {e}", a.name));
             assert!(!a.publishers.is_empty(), "{}: nobody publishes it", a.name);
         }
-        assert_eq!(&ALL[..9], &RECORDED[..]);
+        assert_eq!(&ALL[..10], &RECORDED[..]);
     }
 
     #[test]
@@ -443,7 +474,14 @@ mod tests {
         assert_eq!(CLOCK.offered_qos(), clock_publisher_qos());
         assert_eq!(CLOCK.subscription_qos(), clock_qos());
         assert_eq!(CLOCK.offered_qos().history, History::KeepLast { depth: 1 });
-        assert_eq!(TORQUE_CMD.subscription_qos(), state_qos());
+        assert_eq!(TORQUE_CMD.offered_qos(), state_qos());
+        assert_eq!(TORQUE_CMD.subscription_qos(), control_qos());
+        assert_eq!(DYNAMIC_JOINT_STATES.subscription_qos(), control_qos());
+        assert_eq!(
+            WRENCH_CMD.subscription_qos(),
+            state_qos(),
+            "every injection counts"
+        );
     }
 
     #[test]
@@ -491,7 +529,8 @@ mod tests {
                 "fjr/controller/mode",
                 "fjr/controller/state",
                 "/diagnostics",
-                "/clock"
+                "/clock",
+                "dynamic_joint_states"
             ]
         );
     }

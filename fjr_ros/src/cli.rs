@@ -5,8 +5,10 @@
 //! `ROS_DOMAIN_ID` (with a message naming it, never a panic), 1 for a runtime failure.
 
 use crate::names::NodeIdentity;
+use crate::realtime::Realtime;
 use crate::ros_args::RosArgs;
 use crate::shell::NodeDecl;
+use fjr_core::config::SharedSettings;
 use fjr_core::params::ParamSet;
 use std::future::Future;
 use std::process::ExitCode;
@@ -62,7 +64,18 @@ where
             return ExitCode::from(2);
         }
     };
-    let ctx = match crate::context::create_context() {
+    // The DDS threads start inside the context: on the node's realtime scheduling, if it has one.
+    let realtime = SharedSettings::from_params(&prepared)
+        .map(|s| Realtime::new(s.realtime_priority, s.realtime_cpu))
+        .unwrap_or_default();
+    let (ctx, scheduled) = realtime.for_transport(crate::context::create_context);
+    if let Err(e) = scheduled {
+        log::warn!(
+            "{fqn}: {}: DDS threads on normal scheduling ({e})",
+            realtime.describe()
+        );
+    }
+    let ctx = match ctx {
         Ok(c) => c,
         Err(e) => {
             eprintln!("error: {fqn}: {e}");

@@ -101,6 +101,22 @@ pub fn state_qos() -> QosProfile {
         .history(History::KeepLast { depth: 10 })
 }
 
+/// fjr's subscriptions to the control streams of the loop (the plant's states, the torque
+/// command): best-effort, keep-last 1, volatile — ROS 2's sensor-data profile in spirit
+/// (`rclpy.qos.qos_profile_sensor_data` is best-effort keep-last 5). It matches the reliable
+/// [`state_qos`] offer, so users' reliable readers of the same topics keep every sample, while the
+/// loop takes the newest one: a reliable reader would deliver in order and hold newer states back
+/// until a lost one is repaired, and it acknowledges every sample (one more datagram each way per
+/// sample, which on a 2-core machine costs more than the sample). A lost state or command is a
+/// missed period (the zero-order hold), counted by the plant; in lockstep the plant resends an
+/// unanswered state.
+pub fn control_qos() -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability_best_effort()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 1 })
+}
+
 /// Latched topics (mode, configuration echo): reliable, transient-local, keep-last 1.
 ///
 /// A late subscriber gets the last value, if it asks for transient-local too (rclpy:
@@ -176,6 +192,8 @@ mod tests {
         assert_eq!(l.history, History::KeepLast { depth: 1 });
         assert!(matches!(l.reliability, Reliability::Reliable { .. }));
         assert_eq!(clock_qos().reliability, Reliability::BestEffort);
+        assert_eq!(control_qos().reliability, Reliability::BestEffort);
+        assert_eq!(control_qos().history, History::KeepLast { depth: 1 });
         assert!(matches!(
             clock_publisher_qos().reliability,
             Reliability::Reliable { .. }

@@ -13,6 +13,8 @@
 //! | [`params_bridge`] | core `ParamValue` ↔ ros2-client `ParameterValue` |
 //! | [`shell`] | the node shell both nodes share: declaration, parameters, `/diagnostics`, start/shutdown |
 //! | [`resilient`] | publishers that replace their writer when a stuck reader stalls it (RustDDS) |
+//! | [`realtime`] | SCHED_FIFO priority and CPU of a node's loop and DDS threads |
+//! | [`wait`] | a loop's thread: sleep to a deadline, wake for each sample as it arrives |
 //! | [`isolation`] | re-running DDS tests inside a loopback-only network namespace |
 //!
 //! A node's life, in order (both fjr nodes do this through [`shell`]):
@@ -49,8 +51,10 @@ pub mod names;
 pub mod node_params;
 pub mod param_server;
 pub mod params_bridge;
+pub mod realtime;
 pub mod resilient;
 pub mod ros_args;
 pub mod shell;
 pub mod sim_clock;
 pub mod topics;
+pub mod wait;

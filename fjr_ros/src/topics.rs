@@ -116,6 +116,19 @@ pub fn accept<M, T, E: std::fmt::Display>(
     convert(&m).map_err(|e| e.to_string())
 }
 
+/// Takes the next pending message of `sub` without blocking, converted as [`accept`] gives it;
+/// None when there is none.
+pub fn take_one<M: 'static + DeserializeOwned, T, E: std::fmt::Display>(
+    sub: &Subscription<M>,
+    convert: impl FnOnce(&M) -> Result<T, E>,
+) -> Option<Result<T, String>> {
+    match sub.take() {
+        Ok(None) => None,
+        Ok(Some(sample)) => Some(accept(Ok(sample), convert)),
+        Err(e) => Some(accept(Err(e), convert)),
+    }
+}
+
 /// Takes every pending message of `sub` without blocking and hands each to `on`, as [`accept`]
 /// gives it. A loop that must never wait drains its inputs this way once per period.
 pub fn take_all<M: 'static + DeserializeOwned, T, E: std::fmt::Display>(
@@ -123,11 +136,7 @@ pub fn take_all<M: 'static + DeserializeOwned, T, E: std::fmt::Display>(
     convert: impl Fn(&M) -> Result<T, E>,
     mut on: impl FnMut(Result<T, String>),
 ) {
-    loop {
-        match sub.take() {
-            Ok(Some(sample)) => on(accept(Ok(sample), &convert)),
-            Ok(None) => break,
-            Err(e) => on(accept::<M, T, E>(Err(e), &convert)),
-        }
+    while let Some(r) = take_one(sub, &convert) {
+        on(r);
     }
 }

@@ -7,6 +7,12 @@ use crate::{Float64MultiArray, Header, JointState, Time, Vector3, Wrench, Wrench
 use fjr_core::controller::{Measurement, Mode, Output};
 use fjr_core::nalgebra::Vector2;
 
+mod plant_state;
+pub use plant_state::{
+    dynamic_joint_state, plant_measurement, PlantState, FORCE_SENSOR, JOINT_INTERFACES,
+    WRENCH_INTERFACES,
+};
+
 /// The frame of positions and wrenches (REP-103 base frame); an empty frame_id is taken to mean it.
 pub const BASE_FRAME: &str = "base_link";
 
@@ -38,6 +44,27 @@ pub enum Reject {
     /// The wrench is expressed in a frame we cannot transform from.
     #[error("wrench frame_id '{0}': expected the base frame ('' or '{1}')")]
     Frame(String, String),
+    /// A `dynamic_joint_states` sample does not name joint1, joint2 and the force sensor once each.
+    #[error("entries {0:?}: expected \"joint1\", \"joint2\" and \"{FORCE_SENSOR}\" once each")]
+    Entries(Vec<String>),
+    /// An entry of a `dynamic_joint_states` sample lacks an interface fjr needs.
+    #[error("entry '{entry}' has no interface '{interface}' (or has it twice)")]
+    Interface {
+        /// The joint or sensor.
+        entry: String,
+        /// The interface.
+        interface: &'static str,
+    },
+    /// Two fields that must be as long as each other are not.
+    #[error("field '{field}' has {got} entries, expected {expected}")]
+    Count {
+        /// The field.
+        field: &'static str,
+        /// Its length.
+        got: usize,
+        /// The length of the field it goes with.
+        expected: usize,
+    },
 }
 
 /// Index map from message order to joint order: `perm[i]` is the message index of joint i+1.

@@ -81,7 +81,7 @@ mod tests {
     use crate::*;
 
     /// Every wire type of the crate.
-    const ALL: [&MessageDefinition; 15] = [
+    const ALL: [&MessageDefinition; 17] = [
         Time::DEFINITION,
         Duration::DEFINITION,
         Header::DEFINITION,
@@ -97,6 +97,8 @@ mod tests {
         KeyValue::DEFINITION,
         DiagnosticStatus::DEFINITION,
         DiagnosticArray::DEFINITION,
+        InterfaceValue::DEFINITION,
+        DynamicJointState::DEFINITION,
     ];
 
     /// The schema texts as `fjr record` wrote them before the definitions moved here, built the
@@ -172,6 +174,11 @@ mod tests {
             (
                 Clock::DEFINITION,
                 "692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564",
+            ),
+            // rosbags' hash_rihs01 of Jazzy's control_msgs definitions.
+            (
+                DynamicJointState::DEFINITION,
+                "18024c98a62697680f581108eeed40b28fb4542fa0ac5a8e36f56c62b6813d26",
             ),
         ];
         for (d, hex) in cases {

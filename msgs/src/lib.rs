@@ -17,12 +17,14 @@
 //! | [`builtin_interfaces`] | [`Time`], [`Duration`] |
 //! | [`std_msgs`] | [`Header`], [`StringMsg`], [`MultiArrayDimension`], [`MultiArrayLayout`], [`Float64MultiArray`] (+ [labelled layout](std_msgs::Float64MultiArray::labelled)) |
 //! | [`sensor_msgs`] | [`JointState`] |
+//! | [`control_msgs`] | [`InterfaceValue`], [`DynamicJointState`] (ros2_control) |
 //! | [`geometry_msgs`] | [`Vector3`], [`Wrench`], [`WrenchStamped`] |
 //! | [`rosgraph_msgs`] | [`Clock`] |
 //! | [`diagnostic_msgs`] | [`KeyValue`], [`DiagnosticStatus`], [`DiagnosticArray`] |
 #![warn(missing_docs)]
 
 pub mod builtin_interfaces;
+pub mod control_msgs;
 pub mod convert;
 pub mod definition;
 pub mod diagnostic_msgs;
@@ -32,6 +34,7 @@ pub mod sensor_msgs;
 pub mod std_msgs;
 
 pub use builtin_interfaces::{Duration, Time};
+pub use control_msgs::{DynamicJointState, InterfaceValue};
 pub use definition::MessageDefinition;
 pub use diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 pub use geometry_msgs::{Vector3, Wrench, WrenchStamped};

@@ -240,7 +240,7 @@ mod tests {
 
     #[test]
     fn topics_are_selected_by_fjr_name() {
-        assert_eq!(select_topics(&[]).unwrap().len(), 9);
+        assert_eq!(select_topics(&[]).unwrap().len(), catalogue::RECORDED.len());
         let t = select_topics(&[
             "/joint_states".into(),
             "diagnostics".into(),

@@ -248,6 +248,26 @@ STATE_FIELDS = [("stamp", 1), ("q", 2), ("dq", 2), ("theta", 2), ("dtheta", 2), 
                 ("tau_unsaturated", 2)]
 MODE_CODES = {0: "compliance", 1: "transition", 2: "vibration_suppression"}
 
+# control_msgs (ros2_control) is not among the Jazzy wheels installed here, so rclpy cannot
+# subscribe to `dynamic_joint_states`; rosbags reads it from these upstream definitions (Jazzy's
+# control_msgs/msg/*.msg without comments), written here independently of fjr's copy.
+CONTROL_MSGS = {
+    "control_msgs/msg/InterfaceValue": "string[] interface_names\nfloat64[] values\n",
+    "control_msgs/msg/DynamicJointState":
+        "std_msgs/Header header\nstring[] joint_names\nInterfaceValue[] interface_values\n",
+}
+
+
+def jazzy_typestore():
+    """rosbags' Jazzy type store, plus control_msgs' DynamicJointState."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    for name, text in CONTROL_MSGS.items():
+        types.update(get_types_from_msg(text, name))
+    store.register(types)
+    return store
+
 
 def parse_state(msg):
     """Float64MultiArray from fjr/controller/state -> {label: [values]} (checks the labelled layout)."""

@@ -20,9 +20,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
-
-from conftest import BIN_DIR, MODE_CODES, Proc, parse_state
+from conftest import BIN_DIR, MODE_CODES, Proc, jazzy_typestore, parse_state
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
@@ -40,7 +38,9 @@ TYPES = {
     "/fjr/controller/state": "std_msgs/msg/Float64MultiArray",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
     "/clock": "rosgraph_msgs/msg/Clock",
+    "/dynamic_joint_states": "control_msgs/msg/DynamicJointState",
 }
+# rclpy's classes; control_msgs is not installed here (see conftest.CONTROL_MSGS): rosbags checks it.
 CLASSES = {
     "sensor_msgs/msg/JointState": JointState,
     "geometry_msgs/msg/WrenchStamped": WrenchStamped,
@@ -164,7 +164,7 @@ def check_bag_format(bag, typestore):
 def test_fjr_record_compliance_scenario_lockstep(launch, ros, ros_env, tmp_path):
     bag = tmp_path / "fjr_bag"
     rec = start_recorder(launch, ros_env, tmp_path, "--output", str(bag), "--duration", "120")
-    ros.wait_for(lambda: "fjr record: recording 9 topics" in rec.stdout(), 20, "the recorder to subscribe",
+    ros.wait_for(lambda: "fjr record: recording 10 topics" in rec.stdout(), 20, "the recorder to subscribe",
                  procs=[rec])
 
     # rclpy's own view of the same messages, as serialized bytes off the wire (raw=True).
@@ -210,7 +210,7 @@ def test_fjr_record_compliance_scenario_lockstep(launch, ros, ros_env, tmp_path)
     assert rec.wait(30) == 0, rec.stderr()
     print(rec.stdout())
 
-    typestore = get_typestore(Stores.ROS2_JAZZY)
+    typestore = jazzy_typestore()
     meta, raws = check_bag_format(bag, typestore)
     counts = {t: len(v) for t, v in raws.items()}
     assert set(counts) == set(TYPES)
@@ -244,6 +244,8 @@ def test_fjr_record_compliance_scenario_lockstep(launch, ros, ros_env, tmp_path)
     # (3) rclpy decodes every message; its serializer gives the same bytes up to padding.
     identical = {}
     for topic, items in raws.items():
+        if TYPES[topic] not in CLASSES:
+            continue
         cls = CLASSES[TYPES[topic]]
         same = 0
         for _, raw in items:
@@ -271,6 +273,26 @@ def test_fjr_record_compliance_scenario_lockstep(launch, ros, ros_env, tmp_path)
     assert steps >= 0.99 * (round(max(js) * 1000) + 1), f"{steps} distinct joint_states stamps up to {max(js)} s"
     for _, m in msgs["/joint_states"][:50]:
         assert list(m.name) == ["joint1", "joint2"]
+    # dynamic_joint_states carries, per stamp, what joint_states, motor_states and fjr/wrench carry.
+    def by_stamp(topic):
+        return {(m.header.stamp.sec, m.header.stamp.nanosec): m for _, m in msgs[topic]}
+    link, motor, wrench = by_stamp("/joint_states"), by_stamp("/motor_states"), by_stamp("/fjr/wrench")
+    dyn = by_stamp("/dynamic_joint_states")
+    common = sorted(dyn.keys() & link.keys() & motor.keys() & wrench.keys())
+    assert len(common) >= 0.99 * len(link), (len(common), len(link))
+    for k in common[::97]:
+        d = dyn[k]
+        assert list(d.joint_names) == ["joint1", "joint2", "tip_fts_sensor"] and d.header.frame_id == "base_link"
+        for j in range(2):
+            iv = dict(zip(d.interface_values[j].interface_names, d.interface_values[j].values))
+            assert [iv["position"], iv["velocity"], iv["effort"]] == [
+                link[k].position[j], link[k].velocity[j], link[k].effort[j]], k
+            assert [iv["motor_position"], iv["motor_velocity"], iv["motor_effort"]] == [
+                motor[k].position[j], motor[k].velocity[j], motor[k].effort[j]], k
+        fts = dict(zip(d.interface_values[2].interface_names, d.interface_values[2].values))
+        f = wrench[k].wrench
+        assert [fts[n] for n in ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z")] == [
+            f.force.x, f.force.y, f.force.z, f.torque.x, f.torque.y, f.torque.z], k
     states = sorted((s["stamp"][0], MODE_CODES[int(s["mode"][0])])
                     for s in (parse_state(m) for _, m in msgs["/fjr/controller/state"]))
     to_c = next(t for t, md in states if md == "compliance")
@@ -286,7 +308,7 @@ def test_fjr_record_empty_bag_and_bad_args(launch, ros_env, tmp_path):
     rec = start_recorder(launch, ros_env, tmp_path, "-o", str(bag), "--duration", "1", "--namespace", "/robot1",
                          "--topics", "joint_states", "/diagnostics", "fjr/controller/mode")
     assert rec.wait(30) == 0, rec.stderr()
-    typestore = get_typestore(Stores.ROS2_JAZZY)
+    typestore = jazzy_typestore()
     meta, raws = check_bag_format(bag, typestore)
     assert {t: len(v) for t, v in raws.items()} == {"/robot1/joint_states": 0, "/diagnostics": 0,
                                                     "/robot1/fjr/controller/mode": 0}

@@ -56,7 +56,9 @@ def test_rclpy_motor_pd_controls_our_plant(launch, ros):
 
 
 def test_our_controller_controls_rclpy_plant(launch, ros):
-    ctrl = launch("controller")
+    # An rclpy plant publishes the three sensor_msgs/geometry_msgs topics (control_msgs is not
+    # installed here): the controller's `state_input: separate_topics` matches them by stamp.
+    ctrl = launch("controller", params={"state_input": "separate_topics"})
     # Stand-in plant: one link + one motor per axis, linear spring K, gravity of the paper's robot.
     I_L, B, D_L, D_M, DT = 0.6, 1.5, 0.2, 0.2, 0.001
     q = np.zeros(2)

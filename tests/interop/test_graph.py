@@ -3,14 +3,19 @@ import pytest
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 JS, WS = "sensor_msgs/msg/JointState", "geometry_msgs/msg/WrenchStamped"
+DJS = "control_msgs/msg/DynamicJointState"
 STR, F64A = "std_msgs/msg/String", "std_msgs/msg/Float64MultiArray"
 DIAG, CLOCK = "diagnostic_msgs/msg/DiagnosticArray", "rosgraph_msgs/msg/Clock"
 STD_PUBS = {"/rosout": "rcl_interfaces/msg/Log", "/parameter_events": "rcl_interfaces/msg/ParameterEvent"}
 
-PLANT_PUBS = {"joint_states": JS, "motor_states": JS, "fjr/wrench": WS, "/diagnostics": DIAG}
+PLANT_PUBS = {"dynamic_joint_states": DJS, "joint_states": JS, "motor_states": JS, "fjr/wrench": WS,
+              "/diagnostics": DIAG}
 PLANT_SUBS = {"fjr/torque_cmd": JS, "fjr/wrench_cmd": WS}
 CTRL_PUBS = {"fjr/torque_cmd": JS, "fjr/controller/mode": STR, "fjr/controller/state": F64A, "/diagnostics": DIAG}
-CTRL_SUBS = {"joint_states": JS, "motor_states": JS, "fjr/wrench": WS}
+CTRL_SUBS = {"dynamic_joint_states": DJS}
+# The control streams the loop waits on: fjr subscribes to them best-effort (the newest sample,
+# never a retransmission), everything else reliable; every publisher offers reliable.
+BEST_EFFORT_SUBS = {"dynamic_joint_states", "fjr/torque_cmd"}
 PARAM_SERVICES = ["describe_parameters", "get_parameter_types", "get_parameters", "list_parameters",
                   "set_parameters", "set_parameters_atomically"]
 
@@ -87,6 +92,10 @@ def test_graph(launch, ros, ns, clock_mode):
         expect = sorted({(nm, ns, ty) for nm, subs in (("fjr_plant_node", plant_subs), ("fjr_controller_node", ctrl_subs))
                          if topic in subs})
         assert endpoints(n.get_subscriptions_info_by_topic, topic) == expect, topic
+        control = any(topic == resolve(ns, c) for c in BEST_EFFORT_SUBS)
+        want_r = ReliabilityPolicy.BEST_EFFORT if control else ReliabilityPolicy.RELIABLE
+        for i in n.get_subscriptions_info_by_topic(topic):
+            assert i.qos_profile.reliability == want_r, (topic, i.qos_profile.reliability)
 
     # /clock: only where fjr publishes it (lockstep), only as rosgraph_msgs/msg/Clock, and no
     # subscription at all (ros2-client's spinner used to add one typed builtin_interfaces/msg/Time;

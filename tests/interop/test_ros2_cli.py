@@ -39,6 +39,7 @@ from std_msgs.msg import String
 from conftest import PAPER, Q_D, REGULATION, STATE_FIELDS
 
 JS, WS = "sensor_msgs/msg/JointState", "geometry_msgs/msg/WrenchStamped"
+DJS = "control_msgs/msg/DynamicJointState"
 STR, F64A = "std_msgs/msg/String", "std_msgs/msg/Float64MultiArray"
 DIAG, CLOCK = "diagnostic_msgs/msg/DiagnosticArray", "rosgraph_msgs/msg/Clock"
 LOG, PEV = "rcl_interfaces/msg/Log", "rcl_interfaces/msg/ParameterEvent"
@@ -49,12 +50,12 @@ PARAM_SRV = {"describe_parameters": "rcl_interfaces/srv/DescribeParameters",
              "set_parameters": "rcl_interfaces/srv/SetParameters",
              "set_parameters_atomically": "rcl_interfaces/srv/SetParametersAtomically"}
 # relative names resolve in the node's namespace
-PLANT_PUBS = {"joint_states": JS, "motor_states": JS, "fjr/wrench": WS, "/diagnostics": DIAG,
-              "/parameter_events": PEV, "/rosout": LOG}
+PLANT_PUBS = {"dynamic_joint_states": DJS, "joint_states": JS, "motor_states": JS, "fjr/wrench": WS,
+              "/diagnostics": DIAG, "/parameter_events": PEV, "/rosout": LOG}
 PLANT_SUBS = {"fjr/torque_cmd": JS, "fjr/wrench_cmd": WS}
 CTRL_PUBS = {"fjr/torque_cmd": JS, "fjr/controller/mode": STR, "fjr/controller/state": F64A,
              "/diagnostics": DIAG, "/parameter_events": PEV, "/rosout": LOG}
-CTRL_SUBS = {"joint_states": JS, "motor_states": JS, "fjr/wrench": WS}
+CTRL_SUBS = {"dynamic_joint_states": DJS}
 MODES = ("vibration_suppression", "transition", "compliance")
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -595,12 +596,12 @@ def test_hz_joint_states(launch, ros2):
     assert re.search(r"min: [0-9.]+s max: [0-9.]+s std dev: [0-9.]+s window: \d+", hz.out()), hz.result()
 
 
-def topic_info_joint_states(launch, ros, ros2):
-    """`ros2 topic info -v /joint_states` with fjr's two endpoints and an rclpy subscriber."""
+def topic_info_torque_cmd(launch, ros, ros2):
+    """`ros2 topic info -v /fjr/torque_cmd` with fjr's two endpoints and an rclpy subscriber."""
     plant, ctrl = launch_pair(launch)
-    ros.node.create_subscription(JointState, "/joint_states", lambda m: None, QoSProfile(depth=10))
+    ros.node.create_subscription(JointState, "/fjr/torque_cmd", lambda m: None, QoSProfile(depth=10))
 
-    want = {("fjr_plant_node", "PUBLISHER"), ("fjr_controller_node", "SUBSCRIPTION"),
+    want = {("fjr_controller_node", "PUBLISHER"), ("fjr_plant_node", "SUBSCRIPTION"),
             ("fjr_interop_test", "SUBSCRIPTION")}
 
     def endpoints(r):
@@ -610,9 +611,9 @@ def topic_info_joint_states(launch, ros, ros2):
     # that participant's next periodic announcement (every 3 s), and of its node name a little later,
     # so the default 0.5 s of discovery often misses it: give this command the CLI's --spin-time.
     # (fjr's RustDDS participants answer a new participant at once.)
-    r = ros2.poll(["topic", "info", "-v", "/joint_states", "--spin-time", "4"],
+    r = ros2.poll(["topic", "info", "-v", "/fjr/torque_cmd", "--spin-time", "4"],
                   lambda r: r.rc == 0 and set(endpoints(r)) == want,
-                  "the plant's publisher and two subscribers (controller, rclpy) on /joint_states, by name",
+                  "the controller's publisher and two subscribers (plant, rclpy) on /fjr/torque_cmd, by name",
                   deadline=2 * DISCOVERY)
     alive(plant, ctrl)
     head, _ = parse_topic_info(r.out)
@@ -620,11 +621,15 @@ def topic_info_joint_states(launch, ros, ros2):
 
 
 def test_topic_info_verbose_qos_and_rclpy_type_hash(launch, ros, ros2):
-    r, head, by_node = topic_info_joint_states(launch, ros, ros2)
+    """The control stream's QoS as `ros2 topic info -v` shows it: the controller offers reliable
+    delivery (so the default rclpy subscriber matches and gets every command), the plant's own
+    subscription is best-effort (the loop takes the newest command, never a retransmission)."""
+    r, head, by_node = topic_info_torque_cmd(launch, ros, ros2)
     assert head["Type"] == JS, r
     for key, e in by_node.items():
         assert e["Topic type"] == JS, (key, r)
-        assert e["Reliability"] == "RELIABLE" and e["Durability"] == "VOLATILE", (key, r)
+        want = "BEST_EFFORT" if key == ("fjr_plant_node", "SUBSCRIPTION") else "RELIABLE"
+        assert e["Reliability"] == want and e["Durability"] == "VOLATILE", (key, r)
         assert e["Liveliness"] == "AUTOMATIC" and "Deadline" in e and "Lifespan" in e, (key, r)
         assert re.fullmatch(r"[0-9a-f]{2}(\.[0-9a-f]{2}){15}", e["GID"]), (key, r)
     assert re.fullmatch(r"RIHS01_[0-9a-f]{64}", by_node[("fjr_interop_test", "SUBSCRIPTION")]["Topic type hash"]), r
@@ -634,7 +639,7 @@ def test_topic_info_verbose_qos_and_rclpy_type_hash(launch, ros, ros2):
                    reason="RustDDS 0.15.1 cannot send endpoint USER_DATA, so fjr's endpoints announce no "
                           "typehash=RIHS01_... and `ros2 topic info -v` shows 'Topic type hash: INVALID'")
 def test_fjr_endpoints_announce_type_hash(launch, ros, ros2):
-    r, head, by_node = topic_info_joint_states(launch, ros, ros2)
+    r, head, by_node = topic_info_torque_cmd(launch, ros, ros2)
     rclpy_hash = by_node[("fjr_interop_test", "SUBSCRIPTION")]["Topic type hash"]
     if not rclpy_hash.startswith("RIHS01_"):
         pytest.fail(f"the rclpy endpoint has no type hash:\n{r}", pytrace=False)

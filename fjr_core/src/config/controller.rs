@@ -4,8 +4,21 @@
 
 use super::SharedSettings;
 use crate::controller::{ControllerConfig, Law, ObserverInit, RrcSettings, SBracket, UnifiedGains};
-use crate::params::{declare_params, ParamError, ParamSet, ParamSpec};
+use crate::params::{declare_params, spelled_enum, ParamError, ParamSet, ParamSpec};
 use std::f64::consts::{FRAC_PI_4, FRAC_PI_6};
+
+spelled_enum! {
+    /// Where the controller reads the plant's state from (parameter `state_input`).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub enum StateInput {
+        /// `dynamic_joint_states` (control_msgs/DynamicJointState): the whole measurement in one
+        /// sample per period, as ros2_control's joint_state_broadcaster publishes it.
+        DynamicJointStates = "dynamic_joint_states",
+        /// `joint_states`, `motor_states` and `fjr/wrench`, matched by stamp: three samples per
+        /// period, for a plant that publishes only those (an rclpy script, say).
+        SeparateTopics = "separate_topics",
+    }
+}
 
 declare_params! {
     /// Every parameter of `fjr_controller_node`, typed; [`CONTROLLER_PARAMS`] is its spec table.
@@ -105,6 +118,10 @@ declare_params! {
         rrc_load_inertia: vec2 = "rrc.load_inertia",
             [2.006410161513775, 0.58], Positive, "kg·m²", Runtime,
             "RRC baseline: link inertia each joint sees, M_ii(q_d) of Table 1 at Eq.(60)'s q_d.";
+        state_input: choice<StateInput> = "state_input", StateInput::DynamicJointStates, OneOf,
+            "", ReadOnly,
+            "`dynamic_joint_states`: one control_msgs/DynamicJointState per period (the fast \
+            path); `separate_topics`: joint_states + motor_states + fjr/wrench matched by stamp.";
         state_timeout: f64 = "state_timeout", 0.1, Positive, "s", Runtime,
             "A state older than this (or none for this long) is stale: the controller stops commanding.";
         ros2_control_enabled: bool = "ros2_control.enabled", false, None, "", ReadOnly,
@@ -125,6 +142,8 @@ pub struct ControllerSettings {
     pub shared: SharedSettings,
     /// The controller's configuration.
     pub controller: ControllerConfig,
+    /// Where the plant's state comes from.
+    pub state_input: StateInput,
     /// A state older than this (or none for this long) is stale \[s\].
     pub state_timeout: f64,
     /// The topic of the ros2_control output when `ros2_control.enabled`.
@@ -207,6 +226,7 @@ impl ControllerSettings {
         Ok(Self {
             shared: p.shared,
             controller,
+            state_input: p.state_input,
             state_timeout: p.state_timeout,
             ros2_control: p.ros2_control_enabled.then(|| p.ros2_control_topic.clone()),
         })

@@ -6,7 +6,7 @@
 //! spec tables [`PLANT_PARAMS`] and [`CONTROLLER_PARAMS`] (validation, the parameter services, their
 //! descriptors, `fjr params`), the typed structs [`PlantParams`] and [`ControllerParams`], and their
 //! construction from a validated [`ParamSet`]; no parameter name is looked up anywhere else. Both
-//! nodes include [`SharedSettings`], the four parameters they share. Enumerated values are Rust enums
+//! nodes include [`SharedSettings`], the parameters they share. Enumerated values are Rust enums
 //! spelled once ([`ClockMode`], [`crate::controller::Law`], [`WatchdogAction`], …): the spec's
 //! `OneOf` list is the enum's list, and a value outside it is an error, never a fallback.
 //!
@@ -21,7 +21,9 @@ mod plant;
 #[cfg(test)]
 mod tests;
 
-pub use controller::{controller_config, ControllerParams, ControllerSettings, CONTROLLER_PARAMS};
+pub use controller::{
+    controller_config, ControllerParams, ControllerSettings, StateInput, CONTROLLER_PARAMS,
+};
 pub use plant::{
     plant_config, InitialTheta, PlantParams, PlantRuntime, PlantSettings, WatchdogAction,
     PLANT_PARAMS,
@@ -52,7 +54,7 @@ spelled_enum! {
 pub const CLOCK_MODES: &[&str] = ClockMode::NAMES;
 
 declare_params! {
-    /// The four parameters both nodes declare (set them once under `/**`; `control_rate` and
+    /// The parameters both nodes declare (set them once under `/**`; `control_rate` and
     /// `clock_mode` must agree, see [`ScenarioParams::resolve_each`]).
     #[derive(Debug, Clone, Copy, PartialEq)]
     pub struct SharedSettings {
@@ -68,6 +70,13 @@ declare_params! {
             lockstep the plant is the clock.";
         diagnostics_period: f64 = "diagnostics_period", 1.0, Range(0.01, 3600.0), "s", Runtime,
             "Period of /diagnostics messages.";
+        realtime_priority: i64 = "realtime.priority", 0, Range(0.0, 98.0), "", ReadOnly,
+            "0: normal scheduling. 1–98: SCHED_FIFO at this priority for the node's 1 kHz loop \
+            thread, one above for its DDS threads (needs CAP_SYS_NICE or `ulimit -r`; without, a \
+            warning and normal scheduling). Set per node or under `/**`.";
+        realtime_cpu: i64 = "realtime.cpu", -1, Range(-1.0, 1023.0), "", ReadOnly,
+            "-1: any CPU. n: pin the node's 1 kHz loop thread and its DDS threads to CPU n (the \
+            same n in both nodes keeps the round trip on one CPU, see BENCHMARKS.md).";
     }
 }
 

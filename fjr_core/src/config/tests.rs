@@ -167,6 +167,8 @@ fn typed_settings_from_defaults_are_the_paper() {
         clock_mode: ClockMode::Realtime,
         use_sim_time: false,
         diagnostics_period: 1.0,
+        realtime_priority: 0,
+        realtime_cpu: -1,
     };
     let p = PlantSettings::from_params(&ParamSet::defaults(PLANT_PARAMS)).unwrap();
     assert_eq!(p.shared, shared);

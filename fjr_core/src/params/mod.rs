@@ -355,6 +355,9 @@ pub fn validate(spec: &ParamSpec, value: &ParamValue) -> Result<ParamValue, Para
                 ));
             }
         }
+        (ParamValue::Integer(i), r @ Rule::Range(..)) if !r.check_f64(*i as f64) => {
+            return Err(bad(r.describe()))
+        }
         (ParamValue::Integer(i), Rule::AtLeast(n)) if *i < n => {
             return Err(bad(Rule::AtLeast(n).describe()))
         }

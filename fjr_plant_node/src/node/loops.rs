@@ -1,7 +1,6 @@
 //! The loop of each clock mode: when to sleep, wait and resend, with the decisions taken by
 //! [`crate::schedule`] and the translation done by the rest of [`super`].
 
-use super::wait::CommandWait;
 use super::{reject_command, PlantNode, PlantSummary};
 use crate::schedule::{
     periods_left, ClockAdvance, ClockSteps, Deadlines, Silence, FINAL_ANSWER_TIMEOUT,
@@ -11,7 +10,9 @@ use anyhow::Result;
 use fjr_core::nalgebra::Vector2;
 use fjr_msgs::convert::joint_state_effort;
 use fjr_msgs::{JointState, Time};
+use fjr_ros::realtime::Realtime;
 use fjr_ros::topics::accept;
+use fjr_ros::wait::ReadyWait;
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
 
@@ -22,11 +23,23 @@ impl PlantNode {
         max_time: Option<f64>,
     ) -> Result<PlantSummary> {
         reduce_timer_slack();
+        let shared = *self.logic.shared();
+        let realtime = Realtime::new(shared.realtime_priority, shared.realtime_cpu);
+        if let Err(e) = realtime.enter_loop() {
+            self.shell.log().warn(format_args!(
+                "{}: realtime loop on normal scheduling ({e})",
+                realtime.describe()
+            ));
+        }
         let start = self.started;
         let mut deadlines = Deadlines::new(Duration::from_secs_f64(self.logic.dt()));
         // Wake for each command as it arrives (its arrival is what the latency measures); if the
         // wait cannot be set up, sleep to the deadlines and take commands at the tick.
-        let mut wait = match CommandWait::new(&mut self.torque_sub) {
+        let registered = ReadyWait::new().and_then(|mut w| {
+            w.register(&mut self.torque_sub, 0)?;
+            Ok(w)
+        });
+        let mut wait = match registered {
             Ok(w) => Some(w),
             Err(e) => {
                 self.shell.log().warn(format_args!(
@@ -40,7 +53,7 @@ impl PlantNode {
         while !*stop.borrow() && max_time.map_or(true, |m| self.logic.t() < m) {
             let due = start + deadlines.advance();
             let waited = match wait.as_mut() {
-                Some(w) => w.until(due, || {
+                Some(w) => w.until(due, |_| {
                     let now = self.wall();
                     self.take_commands(now);
                 }),

@@ -1,0 +1,228 @@
+//! Realtime scheduling of a node's 1 kHz path: a SCHED_FIFO priority and a CPU for its loop thread
+//! and for the DDS threads that carry its samples (parameters `realtime.priority`, `realtime.cpu`),
+//! the way ros2_control's controller manager takes `thread_priority` and `cpu_affinity`.
+//!
+//! A state's round trip crosses six threads: the plant's loop, the plant's RustDDS event loop, the
+//! controller's event loop, the controller's loop, and back through both event loops. Two choices
+//! make that chain short (measured in BENCHMARKS.md):
+//! - **One CPU for all of them** (`realtime.cpu`, the same in both nodes): every hand-off is a
+//!   context switch on a running CPU instead of an inter-processor wake-up of an idle one, which
+//!   on a virtual machine costs tens of microseconds each.
+//! - **The DDS threads one priority above the loops** (`realtime.priority` for the loops): a loop
+//!   that has just written a sample is preempted at once by the event loop that sends it, instead
+//!   of finishing its other work (the users' topics, the controller's state) first; and the chain
+//!   preempts every normal thread on that CPU.
+//!
+//! RustDDS starts its threads inside `Context::new`; they inherit the scheduling of the thread
+//! that creates the context, so [`Realtime::for_transport`] wraps that call and then restores the
+//! creating thread's own scheduling. A loop thread calls [`Realtime::enter_loop`] when it starts.
+//! Without the privilege (CAP_SYS_NICE, or an rtprio limit: `ulimit -r`, `/etc/security/limits.conf`)
+//! both return the OS error and the node runs on normal scheduling with a warning.
+
+use std::io;
+
+/// The realtime scheduling a node asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Realtime {
+    /// SCHED_FIFO priority of the loop thread (the DDS threads get one more); 0 = normal.
+    pub priority: i32,
+    /// The CPU of the loop thread and the DDS threads; None = any.
+    pub cpu: Option<usize>,
+}
+
+impl Realtime {
+    /// From the parameters `realtime.priority` (0 = normal) and `realtime.cpu` (-1 = any).
+    pub fn new(priority: i64, cpu: i64) -> Self {
+        Realtime {
+            priority: priority.clamp(0, 98) as i32,
+            cpu: usize::try_from(cpu).ok(),
+        }
+    }
+
+    /// Nothing asked for.
+    pub fn is_off(&self) -> bool {
+        self.priority == 0 && self.cpu.is_none()
+    }
+
+    /// Runs `f` (creating the DDS context) with the calling thread on the transport's scheduling
+    /// (CPU, priority + 1), so that the threads `f` starts inherit it, then restores the calling
+    /// thread's own. The error says what could not be set (the threads then run as they were).
+    pub fn for_transport<T>(&self, f: impl FnOnce() -> T) -> (T, io::Result<()>) {
+        if self.is_off() {
+            return (f(), Ok(()));
+        }
+        let saved = imp::Saved::current();
+        let set = imp::apply(self.cpu, (self.priority > 0).then_some(self.priority + 1));
+        let out = f();
+        if let Ok(saved) = saved {
+            saved.restore();
+        }
+        (out, set)
+    }
+
+    /// Puts the calling thread (a node's loop) on the loop's scheduling: the CPU, the priority.
+    pub fn enter_loop(&self) -> io::Result<()> {
+        if self.is_off() {
+            return Ok(());
+        }
+        imp::apply(self.cpu, (self.priority > 0).then_some(self.priority))
+    }
+
+    /// What was asked for, for a warning: `realtime.priority 50, realtime.cpu 0`.
+    pub fn describe(&self) -> String {
+        let cpu = self.cpu.map_or("any".to_string(), |c| c.to_string());
+        format!("realtime.priority {}, realtime.cpu {cpu}", self.priority)
+    }
+}
+
+#[cfg(target_os = "linux")]
+mod imp {
+    use std::io;
+    use std::mem::{size_of, zeroed};
+
+    fn check(r: libc::c_int, what: &str) -> io::Result<()> {
+        if r == 0 {
+            Ok(())
+        } else {
+            let e = io::Error::last_os_error();
+            Err(io::Error::new(e.kind(), format!("{what}: {e}")))
+        }
+    }
+
+    /// The calling thread's scheduling, to restore.
+    pub struct Saved {
+        cpus: libc::cpu_set_t,
+        policy: libc::c_int,
+        param: libc::sched_param,
+    }
+
+    impl Saved {
+        pub fn current() -> io::Result<Self> {
+            // SAFETY: plain C calls on the calling thread (pid 0) with correctly sized out-params.
+            unsafe {
+                let mut cpus: libc::cpu_set_t = zeroed();
+                check(
+                    libc::sched_getaffinity(0, size_of::<libc::cpu_set_t>(), &mut cpus),
+                    "sched_getaffinity",
+                )?;
+                let policy = libc::sched_getscheduler(0);
+                let mut param: libc::sched_param = zeroed();
+                check(libc::sched_getparam(0, &mut param), "sched_getparam")?;
+                Ok(Saved {
+                    cpus,
+                    policy,
+                    param,
+                })
+            }
+        }
+
+        pub fn restore(&self) {
+            // SAFETY: restoring values read by `current` on this thread.
+            unsafe {
+                libc::sched_setscheduler(0, self.policy, &self.param);
+                libc::sched_setaffinity(0, size_of::<libc::cpu_set_t>(), &self.cpus);
+            }
+        }
+    }
+
+    /// Pins the calling thread to `cpu` and sets SCHED_FIFO `priority`, each when given.
+    pub fn apply(cpu: Option<usize>, priority: Option<i32>) -> io::Result<()> {
+        // SAFETY: plain C calls on the calling thread (pid 0) with initialised arguments.
+        unsafe {
+            if let Some(cpu) = cpu {
+                if cpu >= libc::CPU_SETSIZE as usize {
+                    return Err(io::Error::new(
+                        io::ErrorKind::InvalidInput,
+                        format!("CPU {cpu} is beyond CPU_SETSIZE"),
+                    ));
+                }
+                let mut set: libc::cpu_set_t = zeroed();
+                libc::CPU_SET(cpu, &mut set);
+                check(
+                    libc::sched_setaffinity(0, size_of::<libc::cpu_set_t>(), &set),
+                    &format!("pinning to CPU {cpu}"),
+                )?;
+            }
+            if let Some(p) = priority {
+                let param = libc::sched_param { sched_priority: p };
+                check(
+                    libc::sched_setscheduler(0, libc::SCHED_FIFO, &param),
+                    &format!(
+                        "SCHED_FIFO priority {p} (needs CAP_SYS_NICE or an rtprio limit, ulimit -r)"
+                    ),
+                )?;
+            }
+            Ok(())
+        }
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+mod imp {
+    use std::io;
+
+    pub struct Saved;
+
+    impl Saved {
+        pub fn current() -> io::Result<Self> {
+            Ok(Saved)
+        }
+        pub fn restore(&self) {}
+    }
+
+    pub fn apply(_: Option<usize>, _: Option<i32>) -> io::Result<()> {
+        Err(io::Error::new(
+            io::ErrorKind::Unsupported,
+            "realtime scheduling is implemented for Linux only",
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parameters_map_to_settings() {
+        assert!(Realtime::new(0, -1).is_off());
+        assert_eq!(
+            Realtime::new(50, 1),
+            Realtime {
+                priority: 50,
+                cpu: Some(1)
+            }
+        );
+        assert_eq!(Realtime::new(50, -1).cpu, None);
+        assert_eq!(
+            Realtime::new(50, 0).describe(),
+            "realtime.priority 50, realtime.cpu 0"
+        );
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn pinning_applies_to_the_thread_and_transport_restores_it() {
+        let cpu0 = |_: ()| {
+            let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+            unsafe { libc::sched_getaffinity(0, std::mem::size_of_val(&set), &mut set) };
+            (0..64)
+                .filter(|&c| unsafe { libc::CPU_ISSET(c, &set) })
+                .collect::<Vec<_>>()
+        };
+        std::thread::spawn(move || {
+            let before = cpu0(());
+            let rt = Realtime::new(0, 0);
+            let (inside, set) = rt.for_transport(|| {
+                // A thread started here inherits the transport's CPU.
+                std::thread::spawn(move || cpu0(())).join().unwrap()
+            });
+            set.unwrap();
+            assert_eq!(inside, [0]);
+            assert_eq!(cpu0(()), before, "the creating thread got its CPUs back");
+            rt.enter_loop().unwrap();
+            assert_eq!(cpu0(()), [0]);
+        })
+        .join()
+        .unwrap();
+    }
+}
