@@ -189,14 +189,16 @@ pub fn mode_code(m: Mode) -> f64 {
     }
 }
 
-/// The mode of a [`mode_code`].
+/// The mode of a [`mode_code`]: the exact codes only (NaN, 0.7 or -0.9 are no mode, where a
+/// cast to an integer would read them as 0, compliance).
 pub fn mode_from_code(c: f64) -> Option<Mode> {
-    match c as i64 {
-        0 => Some(Mode::Compliance),
-        1 => Some(Mode::Transition),
-        2 => Some(Mode::VibrationSuppression),
-        _ => None,
-    }
+    [
+        Mode::Compliance,
+        Mode::Transition,
+        Mode::VibrationSuppression,
+    ]
+    .into_iter()
+    .find(|m| mode_code(*m) == c)
 }
 
 /// Mode from its topic string ([`Mode::as_str`]'s spellings, the one list in `Mode`).
@@ -258,8 +260,12 @@ pub fn controller_state(stamp: Time, m: &Measurement, out: &Output) -> Float64Mu
 }
 
 /// Reads back what [`controller_state`] wrote: (stamp seconds, measurement, output). `None` when the
-/// layout is not fjr's.
+/// layout is not fjr's, the mode code is none of [`mode_code`]'s, or a value is NaN or infinite
+/// (fjr's controller publishes finite values only).
 pub fn parse_controller_state(a: &Float64MultiArray) -> Option<(f64, Measurement, Output)> {
+    if a.data.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
     let f = |l: &str| a.labelled_field(l);
     let v2 = |l: &str| {
         f(l).filter(|v| v.len() == 2)

@@ -4,7 +4,7 @@
 
 use super::SharedSettings;
 use crate::controller::{ControllerConfig, Law, ObserverInit, RrcSettings, SBracket, UnifiedGains};
-use crate::params::{declare_params, spelled_enum, ParamError, ParamSet, ParamSpec};
+use crate::params::{declare_params, spelled_enum, ParamError, ParamSet, ParamSpec, ParamValue};
 use std::f64::consts::{FRAC_PI_4, FRAC_PI_6};
 
 spelled_enum! {
@@ -181,7 +181,7 @@ impl ControllerSettings {
             if p_theta_o0[i] <= 0.0 {
                 return Err(ParamError::invalid(
                     format!("{}[{i}]", ControllerParams::estimates_p_theta_o.name),
-                    p_theta_o0[i],
+                    ParamValue::Double(p_theta_o0[i]),
                     "must be > 0 (the observer divides by B̂_o)",
                 ));
             }
@@ -190,9 +190,9 @@ impl ControllerSettings {
         if thresholds.0 >= thresholds.1 {
             return Err(ParamError::invalid(
                 ControllerParams::mode_compliance_below.name,
-                thresholds.0,
+                ParamValue::Double(thresholds.0),
                 format!(
-                    "must be < {} = {}",
+                    "must be < {} = {:?}",
                     ControllerParams::mode_vibration_suppression_above.name,
                     thresholds.1
                 ),

@@ -181,6 +181,20 @@ impl PlantSettings {
             InitialTheta::Explicit => p.initial_theta,
             InitialTheta::Equilibrium => model.equilibrium_motor_position(&q),
         };
+        // Each value is finite, but K⁻¹g(q) of extreme ones need not be (gravity 1e308, say):
+        // the plant would start from inf and publish NaN.
+        if theta.iter().any(|x| !x.is_finite()) {
+            return Err(ParamError::invalid(
+                PlantParams::initial_theta_mode.name,
+                ParamValue::String(p.initial_theta_mode.as_str().into()),
+                format!(
+                    "θ(0) = q(0) + K⁻¹g(q(0)) = [{}, {}] must be finite (model.gravity, \
+                     model.link_mass, model.com_distance or model.link_length too large for \
+                     model.stiffness)",
+                    theta[0], theta[1]
+                ),
+            ));
+        }
         let initial = FjrState {
             q,
             dq: p.initial_dq,
@@ -193,9 +207,9 @@ impl PlantSettings {
                 if lower[i] >= upper[i] {
                     return Err(ParamError::invalid(
                         format!("{}[{i}]", PlantParams::joint_limits_lower.name),
-                        lower[i],
+                        ParamValue::Double(lower[i]),
                         format!(
-                            "must be < {}[{i}] = {}",
+                            "must be < {}[{i}] = {:?}",
                             PlantParams::joint_limits_upper.name,
                             upper[i]
                         ),
@@ -256,16 +270,16 @@ fn force_schedule(p: &PlantParams) -> Result<ForceSchedule, ParamError> {
         if e.end <= e.start {
             return Err(ParamError::invalid(
                 format!("{}[{i}]", PlantParams::force_events_end.name),
-                e.end,
-                format!("must be > {}[{i}] = {}", start.0.name, e.start),
+                ParamValue::Double(e.end),
+                format!("must be > {}[{i}] = {:?}", start.0.name, e.start),
             ));
         }
         if 2.0 * e.ramp > e.end - e.start {
             return Err(ParamError::invalid(
                 format!("{}[{i}]", PlantParams::force_events_ramp.name),
-                e.ramp,
+                ParamValue::Double(e.ramp),
                 format!(
-                    "must be at most half the event length ({})",
+                    "must be at most half the event length ({:?})",
                     (e.end - e.start) / 2.0
                 ),
             ));

@@ -295,7 +295,7 @@ fn resolve_errors_name_the_node() {
     );
     assert_eq!(
         e.to_string(),
-        "/robot1/fjr_plant_node: parameter 'joint_limits.lower[0]' = 3: \
+        "/robot1/fjr_plant_node: parameter 'joint_limits.lower[0]' = 3.0: \
          must be < joint_limits.upper[0] = 2.9670597283903604"
     );
     let ParamError::Node { source, .. } = &e else {
@@ -333,4 +333,24 @@ fn shared_values_agree_typed() {
         ClockMode::Lockstep
     );
     assert!(p.controller_settings().unwrap().shared.sim_time());
+}
+
+#[test]
+fn an_equilibrium_start_that_overflows_is_refused() {
+    // Every value passes its own rule, but K⁻¹g(q(0)) overflows: the plant would start from inf.
+    let mut p = ParamSet::defaults(PLANT_PARAMS);
+    p.set("model.gravity", &ParamValue::Double(f64::MAX))
+        .unwrap();
+    let e = plant_config(&p).unwrap_err().to_string();
+    assert!(
+        e.starts_with(
+            "parameter 'initial.theta_mode' = \"equilibrium\": θ(0) = q(0) + K⁻¹g(q(0)) = [inf,"
+        ) && e.contains("must be finite")
+            && e.contains("model.gravity"),
+        "{e}"
+    );
+    // An explicit θ(0) does not depend on g.
+    p.set("initial.theta_mode", &ParamValue::String("explicit".into()))
+        .unwrap();
+    assert!(plant_config(&p).is_ok());
 }

@@ -116,8 +116,22 @@ pub fn parse_params_file(
     };
     let docs = YamlLoader::load_from_str(text).map_err(|e| err(format!("not valid YAML: {e}")))?;
     let mut out = Vec::new();
-    let Some(root) = docs.first() else {
-        return Ok(out);
+    // An empty file (or one of comments only) is refused rather than read as "no parameters": it
+    // is nearly always a wrong or truncated file, and a node started on defaults by mistake moves.
+    // A second document would be ignored silently, so it is refused too.
+    let root = match docs.as_slice() {
+        [root] => root,
+        [] => {
+            let m = "the file is empty (no YAML document): a params file must be a mapping of \
+                     node names to `ros__parameters`";
+            return Err(err(m.into()));
+        }
+        more => {
+            let n = more.len();
+            let m =
+                format!("the file holds {n} YAML documents (separated by `---`); it must hold one");
+            return Err(err(m));
+        }
     };
     let Yaml::Hash(sections) = root else {
         return Err(err(
@@ -128,31 +142,41 @@ pub fn parse_params_file(
         let key = key
             .as_str()
             .ok_or_else(|| err(format!("section key {key:?} is not a node name")))?;
+        // Messages stay on one line whatever the key holds (a quoted key may hold a newline).
+        let shown = key.escape_debug();
+        // Every section's shape is checked, not only this node's (as rcl parses the whole file):
+        // parameters written without a node section (`control_rate: 500.0` at the top) would
+        // otherwise be a section for a node named `control_rate`, silently ignored.
+        let Yaml::Hash(inner) = body else {
+            return Err(err(format!(
+                "section '{shown}' must contain `ros__parameters:` (parameters go under a node \
+                 name, e.g. `/**:` then `ros__parameters:`)"
+            )));
+        };
+        let mut params = Vec::new();
+        for (k, v) in inner {
+            if k.as_str() != Some("ros__parameters") {
+                return Err(err(format!(
+                    "section '{shown}': unexpected key {k:?} (only `ros__parameters` is allowed)"
+                )));
+            }
+            match v {
+                Yaml::Hash(_) => params.push(v),
+                Yaml::Null => {}
+                _ => {
+                    return Err(err(format!(
+                        "section '{shown}': `ros__parameters` must be a mapping"
+                    )))
+                }
+            }
+        }
         if !section_matches(key, node_fqn) {
             continue;
         }
         // A section that matches an arbitrary node matches every node: it holds shared values.
         let shared = section_matches(key, "/__any__/__fjr_probe__");
-        let Yaml::Hash(inner) = body else {
-            return Err(err(format!(
-                "section '{key}' must contain `ros__parameters:`"
-            )));
-        };
-        for (k, v) in inner {
-            if k.as_str() != Some("ros__parameters") {
-                return Err(err(format!(
-                    "section '{key}': unexpected key {k:?} (only `ros__parameters` is allowed)"
-                )));
-            }
-            match v {
-                Yaml::Hash(_) => flatten(v, "", &mut out, shared).map_err(err)?,
-                Yaml::Null => {}
-                _ => {
-                    return Err(err(format!(
-                        "section '{key}': `ros__parameters` must be a mapping"
-                    )))
-                }
-            }
+        for v in params {
+            flatten(v, "", &mut out, shared).map_err(err)?;
         }
     }
     Ok(out)
@@ -164,9 +188,15 @@ fn flatten(y: &Yaml, prefix: &str, out: &mut Vec<RawParam>, shared: bool) -> Res
             let k = match k {
                 Yaml::String(s) => s.clone(),
                 Yaml::Integer(i) => i.to_string(),
+                other if prefix.is_empty() => {
+                    return Err(format!(
+                        "parameter key {other:?} under `ros__parameters` is not a name"
+                    ))
+                }
                 other => {
                     return Err(format!(
-                        "parameter key {other:?} under '{prefix}' is not a name"
+                        "parameter key {other:?} under '{}' is not a name",
+                        prefix.escape_debug()
                     ))
                 }
             };
@@ -179,7 +209,8 @@ fn flatten(y: &Yaml, prefix: &str, out: &mut Vec<RawParam>, shared: bool) -> Res
         }
         Ok(())
     } else {
-        let value = from_yaml(y).map_err(|e| format!("parameter '{prefix}': {e}"))?;
+        let value =
+            from_yaml(y).map_err(|e| format!("parameter '{}': {e}", prefix.escape_debug()))?;
         out.push(RawParam {
             name: prefix.to_string(),
             value,
@@ -229,8 +260,10 @@ impl ParamSources {
             set.apply(&raw, other_nodes)?;
         }
         for (name, raw) in &self.overrides {
+            // An unknown name is reported as such, even when its value is not valid YAML either.
+            set.declared(name)?;
             let value = ParamValue::parse_cli(raw)
-                .map_err(|e| ParamError::invalid(name.clone(), raw, e))?;
+                .map_err(|e| ParamError::invalid(name.clone(), raw.escape_debug(), e))?;
             set.set(name, &value)?;
         }
         Ok(set)

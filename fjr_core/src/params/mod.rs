@@ -258,8 +258,8 @@ pub enum ParamError {
         /// The rule it breaks, in words.
         rule: String,
     },
-    /// A name no fjr node declares.
-    #[error("unknown parameter '{name}'{hint}")]
+    /// A name no fjr node declares (shown escaped, so the message stays on one line).
+    #[error("unknown parameter '{}'{hint}", name.escape_debug())]
     Unknown {
         /// The name.
         name: String,

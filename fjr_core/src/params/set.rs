@@ -33,13 +33,18 @@ impl ParamSet {
     /// Sets one value after validation. `shared_names` are names other fjr nodes declare: a shared
     /// (`/**`) entry for one of those is not an error for this node, just not ours.
     pub fn set(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
-        let spec = self.spec(name).ok_or_else(|| ParamError::Unknown {
-            name: name.into(),
-            hint: self.hint(name),
-        })?;
+        let spec = self.declared(name)?;
         let v = validate(spec, value)?;
         self.values.insert(spec.name, v);
         Ok(())
+    }
+
+    /// The declaration of `name`, or the error naming it as unknown (with a hint).
+    pub(crate) fn declared(&self, name: &str) -> Result<&'static ParamSpec, ParamError> {
+        self.spec(name).ok_or_else(|| ParamError::Unknown {
+            name: name.into(),
+            hint: self.hint(name),
+        })
     }
 
     /// Applies raw file entries: names this node does not declare are errors, unless they come from a

@@ -224,3 +224,59 @@ fn access_is_named_and_matches_the_runtime_flag() {
     assert_eq!(SPECS[1].access(), Access::ReadOnly);
     assert!(Access::Runtime.is_runtime() && !Access::ReadOnly.is_runtime());
 }
+
+#[test]
+fn empty_and_multi_document_files_are_refused() {
+    for text in ["", "\n\n", "# only a comment\n"] {
+        let e = resolve(&[text], &[]).unwrap_err().to_string();
+        assert!(
+            e.starts_with("f0.yaml: the file is empty (no YAML document)"),
+            "{text:?}: {e}"
+        );
+    }
+    // An explicit empty mapping is a file that sets nothing, on purpose.
+    assert!(resolve(&["{}\n"], &[]).is_ok());
+    let two = "/**:\n  ros__parameters:\n    rate: 500.0\n---\n/**:\n  ros__parameters:\n    rate: -1.0\n";
+    let e = resolve(&[two], &[]).unwrap_err().to_string();
+    assert!(e.contains("holds 2 YAML documents"), "{e}");
+}
+
+#[test]
+fn messages_stay_on_one_line_whatever_the_names_hold() {
+    let e = resolve(&["/**:\n  ros__parameters:\n    \"a\\nb\": 1.0\n"], &[]).unwrap_err();
+    assert_eq!(e.to_string(), "unknown parameter 'a\\nb'");
+    let e = resolve(&["\"/**\\n\":\n  ros__parameters:\n    rate: 1.0\n"], &[]);
+    // rcl's matching: "/**\n" is the one token "**\n", not "**": it matches no node.
+    assert!(e.is_ok(), "{e:?}");
+    let e = resolve(&["/**:\n  \"x\\ny\": 3\n"], &[])
+        .unwrap_err()
+        .to_string();
+    assert!(!e.contains('\n') && e.contains("x\\ny"), "{e}");
+    let e = resolve(&[], &[("rate", "[1,\n")]).unwrap_err().to_string();
+    assert!(
+        !e.contains('\n') && e.starts_with("parameter 'rate' = [1,\\n:"),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_unknown_override_is_unknown_even_when_its_value_is_not_yaml() {
+    let e = resolve(&[], &[("bogus", "[1,")]).unwrap_err();
+    assert!(matches!(e, ParamError::Unknown { .. }), "{e}");
+}
+
+#[test]
+fn every_sections_shape_is_checked_not_only_this_nodes() {
+    // Parameters without a node section: a "section" for a node named control_rate.
+    let e = resolve(&["rate: 500.0\n"], &[]).unwrap_err().to_string();
+    assert!(
+        e.starts_with("f0.yaml: section 'rate' must contain `ros__parameters:`"),
+        "{e}"
+    );
+    let e = resolve(&["/**/other:\n  params:\n    x: 1\n"], &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("only `ros__parameters`"), "{e}");
+    // Another node's values are its own business.
+    assert!(resolve(&["/**/other:\n  ros__parameters:\n    x: [1, a]\n"], &[]).is_ok());
+}
