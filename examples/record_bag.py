@@ -126,6 +126,7 @@ def main(argv=None):
     writer = Writer(a.output, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.open()
     subs, counts, matched = {}, {}, set()
+    recorded_clock = [0]
     wall_start = time.monotonic()
     ready_at = None
     rc = 0
@@ -148,6 +149,9 @@ def main(argv=None):
                 def on_msg(data, conn=conn, topic=topic):
                     writer.write(conn, clock.now().nanoseconds, bytes(data))
                     counts[topic] += 1
+                    if topic == "/clock":
+                        c = typestore.deserialize_cdr(bytes(data), "rosgraph_msgs/msg/Clock").clock
+                        recorded_clock[0] = c.sec * 10**9 + c.nanosec
 
                 subs[rel] = node.create_subscription(cls, topic, on_msg, qos, raw=True)
                 emit({"subscribed": topic, "type": type_name(cls), "qos": qos_json(qos), "publishers": len(offers)})
@@ -155,10 +159,14 @@ def main(argv=None):
                 if rel not in matched and s.get_publisher_count() > 0:
                     matched.add(rel)
                     emit({"matched": resolve(a.namespace, rel)})
+            # On sim time the duration runs on the /clock this recorder has written, in order with the
+            # other topics (its node's clock jumps to the newest /clock while a backlog of other
+            # samples still waits in its queues).
+            now = recorded_clock[0] if a.use_sim_time and "/clock" in counts else clock.now().nanoseconds
             if ready_at is None and all(r in subs and subs[r].get_publisher_count() > 0 for r in required):
-                ready_at = clock.now().nanoseconds
+                ready_at = now
                 emit({"ready": True, "clock_ns": ready_at})
-            if ready_at is not None and clock.now().nanoseconds - ready_at >= a.duration * 1e9:
+            if ready_at is not None and now - ready_at >= a.duration * 1e9:
                 break
             if time.monotonic() - wall_start > a.timeout:
                 missing = [r for r in required if r not in subs]

@@ -317,6 +317,10 @@ impl ControllerNode {
         self.last_stamp = stamp;
         self.shell.repair(&mut self.out);
         self.out.cmd.publish(torque_command(stamp, &a.output.tau));
+        // The command is the answer; what follows (the state, the mode, ros2_control) is for users.
+        // With both nodes on one CPU, the plant's loop is runnable once the command is through the
+        // DDS threads: let it take the command before this thread builds the rest.
+        std::thread::yield_now();
         if !a.repeated {
             if let Some(p) = &mut self.out.ros2_control {
                 p.publish(Float64MultiArray {

@@ -14,13 +14,13 @@ use fjr_core::config::{
 use fjr_core::nalgebra::Vector2;
 use fjr_core::params::ParamSet;
 use fjr_msgs::convert::{
-    dynamic_joint_state, joint_state, joint_state_effort, wrench_force, wrench_stamped, PlantState,
-    BASE_FRAME,
+    dynamic_joint_state, joint_state_effort, wrench_force, PlantState, BASE_FRAME,
 };
 use fjr_msgs::{DynamicJointState, JointState, Time, WrenchStamped};
 use fjr_ros::catalogue;
 use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
+use fjr_ros::realtime::Realtime;
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::shell::{NodeDecl, NodeShell};
 use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
@@ -31,6 +31,9 @@ use std::time::Instant;
 use tokio::sync::watch;
 
 mod loops;
+mod users;
+
+use users::{UserOutputs, UserTopics};
 
 /// The plant node's declaration: name, parameters, cross-parameter check.
 pub const DECL: NodeDecl = NodeDecl {
@@ -51,26 +54,18 @@ pub struct PlantSummary {
     pub phase: Phase,
     /// Samples refused and writers replaced, over every publisher (see [`ResilientPublisher`]).
     pub publishers: PublisherHealth,
+    /// States the users' topics skipped because their thread fell behind (see [`UserTopics`]).
+    pub users_dropped: u64,
     /// State-to-command latency and missed periods over the run.
     pub latency: LatencySummary,
 }
 
-/// The topics the plant publishes.
+/// The topic the plant's loop publishes itself (the users' topics are in [`UserTopics`]).
 struct Outputs {
     dynamic: ResilientPublisher<DynamicJointState>,
-    joint: ResilientPublisher<JointState>,
-    motor: ResilientPublisher<JointState>,
-    wrench: ResilientPublisher<WrenchStamped>,
-    clock: Option<ClockPublisher>,
 }
 
-fjr_ros::repair_fields!(Outputs {
-    dynamic,
-    joint,
-    motor,
-    wrench,
-    clock
-});
+fjr_ros::repair_fields!(Outputs { dynamic });
 
 /// The plant node. Its endpoints are declared before the shell, which holds the DDS node: fields
 /// drop in order, and endpoints must go first.
@@ -79,6 +74,8 @@ pub struct PlantNode {
     clock_follower: Option<ClockFollower>,
     torque_sub: Subscription<JointState>,
     wrench_sub: Subscription<WrenchStamped>,
+    /// The users' topics, published by a thread of their own.
+    users: UserTopics,
     shell: NodeShell,
     logic: PlantLogic,
     timing: Timing,
@@ -107,17 +104,26 @@ impl PlantNode {
         let mut shell = NodeShell::new(ctx, &DECL, id, params)?;
         let out = Outputs {
             dynamic: shell.publisher(&catalogue::DYNAMIC_JOINT_STATES)?,
-            joint: shell.publisher(&catalogue::JOINT_STATES)?,
-            motor: shell.publisher(&catalogue::MOTOR_STATES)?,
-            wrench: shell.publisher(&catalogue::WRENCH)?,
-            clock: match timing {
-                Timing::Lockstep => {
-                    let (node, id) = shell.endpoints();
-                    Some(ClockPublisher::new(node, id)?)
-                }
-                _ => None,
-            },
         };
+        let realtime = Realtime::new(
+            logic.shared().realtime_priority,
+            logic.shared().realtime_cpu,
+        );
+        let users = UserTopics::start(
+            UserOutputs {
+                joint: shell.publisher(&catalogue::JOINT_STATES)?,
+                motor: shell.publisher(&catalogue::MOTOR_STATES)?,
+                wrench: shell.publisher(&catalogue::WRENCH)?,
+                clock: match timing {
+                    Timing::Lockstep => {
+                        let (node, id) = shell.endpoints();
+                        Some(ClockPublisher::new(node, id)?)
+                    }
+                    _ => None,
+                },
+            },
+            realtime,
+        )?;
         let clock_follower = match timing {
             Timing::FollowingClock => {
                 let (node, id) = shell.endpoints();
@@ -139,6 +145,7 @@ impl PlantNode {
             window: LoopWindow::default(),
             lockstep: Lockstep::default(),
             answers: AnswerTracker::default(),
+            users,
             started: Instant::now(),
         })
     }
@@ -189,38 +196,38 @@ impl PlantNode {
         }
     }
 
+    /// Publishes state k: the controller's sample (`dynamic_joint_states`) from this thread, the
+    /// users' topics through [`UserTopics`]' thread.
+    ///
+    /// On a CPU shared by both nodes' loops and DDS threads, whatever this thread publishes after
+    /// the controller's sample runs while the answer is under way, and the plant's taking of the
+    /// answer waits for it: so the loop publishes the controller's sample alone and hands the
+    /// state to a thread of normal priority for `joint_states`, `motor_states`, `fjr/wrench` (and
+    /// `/clock`), published at once where a CPU is free (the same stamps and values).
     fn publish_state(&mut self, stamp: Time, now: f64, tau: &Vector2<f64>) {
         self.shell.repair(&mut self.out);
+        let (node, _) = self.shell.endpoints();
+        self.users.repair(node);
         let x = *self.logic.plant().state();
-        let spring = self.logic.plant().spring_torque();
-        let f = self.logic.measured_force(now);
-        // The controller's sample first: it answers from this one alone (the others are users').
-        // The latency clock starts as it is handed to DDS.
-        let sample = dynamic_joint_state(
-            stamp,
-            &PlantState {
-                q: x.q,
-                dq: x.dq,
-                spring,
-                theta: x.theta,
-                dtheta: x.dtheta,
-                tau: *tau,
-                f_e: f,
-            },
-        );
+        let state = PlantState {
+            q: x.q,
+            dq: x.dq,
+            spring: self.logic.plant().spring_torque(),
+            theta: x.theta,
+            dtheta: x.dtheta,
+            tau: *tau,
+            f_e: self.logic.measured_force(now),
+        };
+        // The latency clock starts as the sample is handed to DDS.
+        let sample = dynamic_joint_state(stamp, &state);
         self.answers.publishing(stamp.as_nanos(), self.wall_ns());
         self.out.dynamic.publish(sample);
-        self.out
-            .joint
-            .publish(joint_state(stamp, &x.q, &x.dq, &spring));
-        self.out
-            .motor
-            .publish(joint_state(stamp, &x.theta, &x.dtheta, tau));
-        self.out
-            .wrench
-            .publish(wrench_stamped(stamp, BASE_FRAME, &f));
-        if let Some(c) = self.out.clock.as_mut() {
-            c.publish(stamp);
+        let wait = self.timing != Timing::Realtime;
+        if let Some(n) = self.users.send(stamp, state, wait) {
+            self.shell.log().warn(format_args!(
+                "the users' topics fell behind: {n} state(s) not published on joint_states, \
+                 motor_states, fjr/wrench"
+            ));
         }
     }
 
@@ -322,12 +329,15 @@ impl PlantNode {
         }
     }
 
-    fn summary(&self) -> PlantSummary {
+    fn summary(&mut self) -> PlantSummary {
+        // Every state handed to the users' thread is published before the summary is taken.
+        self.users.finish();
         PlantSummary {
             t: self.logic.t(),
             counters: self.logic.counters(),
             phase: self.logic.phase(),
-            publishers: self.shell.health(&self.out),
+            publishers: self.shell.health(&self.out) + self.users.health(),
+            users_dropped: self.users.dropped(),
             latency: self.answers.run(),
         }
     }
@@ -345,7 +355,7 @@ impl PlantNode {
             phase: self.logic.phase(),
             t: self.logic.t(),
             counters: self.logic.counters(),
-            publishers: self.shell.health(&self.out),
+            publishers: self.shell.health(&self.out) + self.users.health(),
             window: &self.window,
             lockstep: &self.lockstep,
             latency: self.answers.take_window(),

@@ -18,6 +18,8 @@ pub struct ReadyWait {
     poll: Poll,
     events: Events,
     timer: Timer,
+    /// The deadline the timer is set to.
+    armed: Option<Instant>,
 }
 
 /// The token of the deadline timer (sources use 0, 1, …).
@@ -32,6 +34,7 @@ impl ReadyWait {
             poll,
             events: Events::with_capacity(16),
             timer,
+            armed: None,
         })
     }
 
@@ -46,16 +49,48 @@ impl ReadyWait {
             .register(source, Token(index), Interest::READABLE)
     }
 
+    /// Sets the timer to `deadline` ahead of [`Self::until`] with the same deadline, which then
+    /// goes straight to sleep: a loop arms its next deadline before it publishes, so that setting
+    /// the timer (a system call, on a virtual machine also an exit to the hypervisor) is not
+    /// between its sample and the answer.
+    pub fn arm(&mut self, deadline: Instant) -> io::Result<()> {
+        if self.armed == Some(deadline) {
+            return Ok(());
+        }
+        match deadline.checked_duration_since(Instant::now()) {
+            Some(left) if !left.is_zero() => {
+                self.timer.arm(left)?;
+                self.armed = Some(deadline);
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
     /// Returns at `deadline` (at once if it has passed); calls `on_ready(index)` whenever a
     /// registered source became readable before it (it must take every pending sample).
     pub fn until(&mut self, deadline: Instant, mut on_ready: impl FnMut(usize)) -> io::Result<()> {
-        let Some(left) = deadline.checked_duration_since(Instant::now()) else {
-            return Ok(());
-        };
-        if left.is_zero() {
-            return Ok(());
+        self.until_done(deadline, |i| {
+            on_ready(i);
+            false
+        })
+        .map(|_| ())
+    }
+
+    /// Like [`Self::until`], but returns early, with true, as soon as `on_ready` returns true (the
+    /// sample waited for has come); false at the deadline.
+    pub fn until_done(
+        &mut self,
+        deadline: Instant,
+        mut on_ready: impl FnMut(usize) -> bool,
+    ) -> io::Result<bool> {
+        if deadline <= Instant::now() {
+            return Ok(false);
         }
-        self.timer.arm(left)?;
+        self.arm(deadline)?;
+        if self.armed != Some(deadline) {
+            return Ok(false); // it passed while arming
+        }
         loop {
             let timeout = self.timer.poll_timeout(deadline);
             match self.poll.poll(&mut self.events, timeout) {
@@ -64,15 +99,20 @@ impl ReadyWait {
                 Err(e) => return Err(e),
             }
             let mut expired = self.events.is_empty() && timeout.is_some();
+            let mut done = false;
             for ev in self.events.iter() {
                 match ev.token() {
-                    TIMER => expired = true,
-                    Token(i) => on_ready(i),
+                    // A readiness left over from a timer re-armed since is not an expiry.
+                    TIMER => expired |= self.timer.clear(),
+                    Token(i) => done |= on_ready(i),
                 }
             }
             if expired {
-                self.timer.clear();
-                return Ok(());
+                self.armed = None;
+                return Ok(done);
+            }
+            if done {
+                return Ok(true);
             }
         }
     }
@@ -136,14 +176,13 @@ impl Timer {
         None
     }
 
-    /// Consumes the expiration count (non-blocking).
-    fn clear(&self) {
+    /// Consumes the expiration count (non-blocking): true when the timer had expired.
+    fn clear(&self) -> bool {
         use std::os::fd::AsRawFd;
         let mut buf = [0u8; 8];
         // SAFETY: reading at most 8 bytes into an 8-byte buffer from our own descriptor.
-        unsafe {
-            libc::read(self.0.as_raw_fd(), buf.as_mut_ptr().cast(), buf.len());
-        }
+        let n = unsafe { libc::read(self.0.as_raw_fd(), buf.as_mut_ptr().cast(), buf.len()) };
+        n == 8
     }
 }
 
@@ -162,7 +201,9 @@ impl Timer {
     fn poll_timeout(&self, deadline: Instant) -> Option<std::time::Duration> {
         Some(deadline.saturating_duration_since(Instant::now()))
     }
-    fn clear(&self) {}
+    fn clear(&self) -> bool {
+        true
+    }
 }
 
 /// Runs `f(&mut value)` on a new thread named `name` and hands back its result and `value`: a
@@ -204,6 +245,36 @@ mod tests {
         // A deadline in the past returns at once.
         w.until(start, |_| ready += 1).unwrap();
         assert_eq!(ready, 0);
+    }
+
+    #[test]
+    fn a_deadline_armed_ahead_is_the_one_waited_for() {
+        let mut w = ReadyWait::new().unwrap();
+        let deadline = Instant::now() + Duration::from_millis(3);
+        w.arm(deadline).unwrap();
+        w.until(deadline, |_| {}).unwrap();
+        assert!(Instant::now() >= deadline);
+        // The timer is free again: a later deadline is armed afresh and waited for.
+        let later = Instant::now() + Duration::from_millis(2);
+        w.until(later, |_| {}).unwrap();
+        assert!(Instant::now() >= later);
+    }
+
+    #[test]
+    fn until_done_returns_when_the_sample_has_come() {
+        use std::io::Write;
+        let (mut a, mut b) = mio::net::UnixStream::pair().unwrap();
+        let mut w = ReadyWait::new().unwrap();
+        w.register(&mut b, 1).unwrap();
+        a.write_all(b"x").unwrap();
+        let far = Instant::now() + Duration::from_secs(60);
+        assert!(w.until_done(far, |i| i == 1).unwrap());
+        assert!(Instant::now() < far);
+        // A nearer deadline next: the 60 s timer is re-armed, not waited for.
+        let near = Instant::now() + Duration::from_millis(2);
+        assert!(!w.until_done(near, |_| false).unwrap());
+        assert!(Instant::now() >= near);
+        w.release(&mut b);
     }
 
     #[test]

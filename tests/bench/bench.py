@@ -8,13 +8,21 @@ itself under `scripts/netns` when a non-loopback interface is up, or refuses wit
               state -> command latency and missed periods (its exit line), its period error (/diagnostics)
   2 rclpy     the same plant answered by tests/bench/rclpy_pd.py (rclpy motor PD)
   3 floor     raw UDP round trip of a JointState-sized payload between two processes
-              (examples/udp_floor.rs), paced at 1 kHz, and back to back
+              (examples/udp_floor.rs), paced at 1 kHz, and back to back; and the DDS floor: a
+              ros2-client/RustDDS round trip of a torque command's JointState between two processes
+              with nothing else on the path (examples/dds_floor.rs), paced at 1 kHz
   4 lockstep  simulated s per wall s: (a) `fjr launch --lockstep` (one process),
               (b) plant + controller processes with clock_mode:=lockstep, timed on /clock
   5 scale     N robot pairs (-r __ns:=/robotK) in one domain, realtime 1 kHz
   6 rate      control_rate 1, 2, 4 kHz, one pair
 
-and prints a table and writes JSON (default target/bench/bench.json). Logs of every process go to
+With --realtime-priority P and --cpu C every loop runs as `realtime.priority:=P realtime.cpu:=C`
+(SCHED_FIFO P for the loop threads, P+1 for the DDS threads, all on CPU C), the rclpy PD process and
+the floors under `taskset -c C chrt -f P` alike; SCHED_FIFO needs real root, so the bench then
+re-executes itself under `scripts/netns --root` (a plain network namespace keeping root's
+capabilities). Whether the nodes got it is read from their logs (results: realtime_applied).
+
+It prints a table and writes JSON (default target/bench/bench.json). Logs of every process go to
 target/bench/logs/<date>/. Every process is stopped with SIGINT and waited for; leftovers are killed
 on the way out. Build first: `cargo build --release -q --bins --examples` (or pass --build).
 """
@@ -41,6 +49,7 @@ PLANT = RELEASE / "fjr_plant_node"
 CONTROLLER = RELEASE / "fjr_controller_node"
 FJR = RELEASE / "fjr"
 UDP_FLOOR = RELEASE / "examples" / "udp_floor"
+DDS_FLOOR = RELEASE / "examples" / "dds_floor"
 RCLPY_PD = REPO / "tests" / "bench" / "rclpy_pd.py"
 PARTS = ["pair", "rclpy", "floor", "lockstep", "scale", "rate"]
 PART_NUMBERS = {str(i + 1): p for i, p in enumerate(PARTS)}
@@ -92,7 +101,21 @@ def ensure_isolated(argv, no_reexec):
     sys.stderr.write(f"bench: non-loopback interface(s) up ({', '.join(up)}): re-running under scripts/netns\n")
     sys.stderr.flush()
     env = dict(os.environ, FJR_BENCH_REEXEC="1")
-    os.execvpe(str(NETNS), [str(NETNS), sys.executable, str(Path(__file__).resolve()), *argv], env)
+    root = ["--root"] if realtime_requested(argv) else []
+    os.execvpe(str(NETNS), [str(NETNS), *root, sys.executable, str(Path(__file__).resolve()), *argv], env)
+
+
+def realtime_requested(argv):
+    """--realtime-priority > 0 on the command line (SCHED_FIFO needs real root)."""
+    for i, a in enumerate(argv):
+        v = a.split("=", 1)[1] if a.startswith("--realtime-priority=") else (
+            argv[i + 1] if a == "--realtime-priority" and i + 1 < len(argv) else None)
+        if v is not None:
+            try:
+                return int(v) > 0
+            except ValueError:
+                return False
+    return False
 
 
 # ----------------------------------------------------------------------------------------------
@@ -434,7 +457,12 @@ class Bench:
 
     def node_argv(self, exe, params=None, ns=None):
         argv = [exe, "--ros-args", "--params-file", PAPER]
-        for k, v in (params or {}).items():
+        params = dict(params or {})
+        if self.args.realtime_priority:
+            params.setdefault("realtime.priority", self.args.realtime_priority)
+        if self.args.cpu >= 0:
+            params.setdefault("realtime.cpu", self.args.cpu)
+        for k, v in params.items():
             argv += ["-p", f"{k}:={v}"]
         if ns:
             argv += ["-r", f"__ns:={ns}"]
@@ -464,7 +492,8 @@ class Bench:
                 if controller == "ours":
                     ctrls.append(Proc(f"{tag}controller", self.node_argv(CONTROLLER, params, ns), env, d))
                 else:
-                    argv = [sys.executable, RCLPY_PD] + (["--ros-args", "-r", f"__ns:={ns}"] if ns else [])
+                    argv = self.scheduled([sys.executable, RCLPY_PD] +
+                                          (["--ros-args", "-r", f"__ns:={ns}"] if ns else []))
                     ctrls.append(Proc(f"{tag}rclpy_pd", argv, env, d))
             wait_for_log(plants, r": running \(t = ", self.args.discovery_timeout + 2 * pairs,
                          "the first torque command")
@@ -479,6 +508,7 @@ class Bench:
             if ros:
                 ros.close()
         res["exit_codes"] = {p.name: p.returncode for p in plants + ctrls}
+        res["realtime_applied"] = self.realtime_applied(plants + (ctrls if controller == "ours" else []))
         res["plants"] = {}
         for p in plants:
             r = parse_plant_exit(p.stderr())
@@ -516,7 +546,7 @@ class Bench:
         port = s.getsockname()[1]
         s.close()
         addr = f"127.0.0.1:{port}"
-        server = Proc("udp_server", [UDP_FLOOR, "server", "--bind", addr], dict(os.environ), d)
+        server = Proc("udp_server", self.scheduled([UDP_FLOOR, "server", "--bind", addr]), dict(os.environ), d)
         res = {"payload_bytes": size, "payload": "sensor_msgs/JointState CDR (2 joints, empty frame_id), "
                "incl. 4-byte encapsulation header, measured with rclpy serialize_message"}
         try:
@@ -525,7 +555,8 @@ class Bench:
                     ("back_to_back", 0.0, self.args.floor_count)]
             for name, rate, count in runs:
                 timeout = (count / rate if rate > 0 else count * 0.01) + 60
-                argv = [UDP_FLOOR, "client", "--server", addr, "--size", size, "--count", count, "--rate", rate]
+                argv = self.scheduled([UDP_FLOOR, "client", "--server", addr, "--size", size, "--count", count,
+                                       "--rate", rate])
                 cp = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=timeout, cwd=REPO)
                 (d / f"client_{name}.stdout").write_text(cp.stdout + cp.stderr)
                 if cp.returncode != 0:
@@ -541,7 +572,48 @@ class Bench:
         finally:
             server.stop(5)
         res.update({k: res["paced"][k] for k in ("median_us", "p99_us", "p999_us", "max_us")})
+        res["dds"] = self.dds_floor(d)
         return res
+
+    def dds_floor(self, d):
+        """The DDS floor: examples/dds_floor, pong and ping processes, same scheduling as the nodes."""
+        domain = self.next_domain()
+        env = self.env(domain)
+        rt = ["--priority", self.args.realtime_priority, "--cpu", self.args.cpu]
+        pong = Proc("dds_pong", [DDS_FLOOR, "pong", *rt], env, d)
+        try:
+            wait_for_log([pong], "echoing", 10, "the DDS echo")
+            count = self.args.dds_floor_count
+            argv = [DDS_FLOOR, "ping", "--count", count, "--rate", self.args.floor_rate, "--quit", *rt]
+            cp = subprocess.run([str(a) for a in argv], capture_output=True, text=True, env=env,
+                                timeout=count / self.args.floor_rate + 90, cwd=REPO)
+            (d / "dds_ping.stdout").write_text(cp.stdout + cp.stderr)
+            if cp.returncode != 0:
+                raise RuntimeError(f"dds_floor ping exit {cp.returncode}: {cp.stderr.strip()}")
+            line = next((l for l in cp.stdout.splitlines() if l.startswith("json: ")), None)
+            if line is None:
+                raise RuntimeError(f"dds_floor ping: no json line in {cp.stdout!r}")
+            r = json.loads(line[len("json: "):])
+            r["line"] = next((l for l in cp.stdout.splitlines() if l.startswith("dds_floor:")), "")
+            r["realtime_applied"] = "normal scheduling" not in cp.stderr + pong.stderr()
+            return r
+        finally:
+            pong.stop(5)
+
+    def scheduled(self, argv):
+        """argv under the bench's CPU and SCHED_FIFO priority (taskset, chrt), for processes that
+        have no options of their own for it."""
+        pre = []
+        if self.args.cpu >= 0:
+            pre += ["taskset", "-c", str(self.args.cpu)]
+        if self.args.realtime_priority:
+            pre += ["chrt", "-f", str(self.args.realtime_priority)]
+        return pre + list(argv)
+
+    @staticmethod
+    def realtime_applied(procs):
+        """False when a node logged that it fell back to normal scheduling."""
+        return not any("normal scheduling" in p.stderr() for p in procs)
 
     def part_lockstep(self):
         sim = self.args.lockstep_sim
@@ -762,6 +834,12 @@ def render(report):
     out.append(f"fjr bench — {report['date']} — {m['cpu_model']}, {m['cores']} cores, {m['kernel']}, "
                f"HEAD {(m['git_head'] or '?')[:12]}{' (+ uncommitted changes)' if m['git_dirty'] else ''}"
                f"{' — QUICK MODE' if o['quick'] else ''}")
+    sched = (f"loops SCHED_FIFO {o.get('realtime_priority')} (DDS threads +1)" if o.get("realtime_priority")
+             else "loops on normal scheduling")
+    cpu = o.get("cpu", -1)
+    applied = [r.get("realtime_applied") for r in R.values() if isinstance(r, dict) and "realtime_applied" in r]
+    out.append(f"scheduling: {sched}, {'all on CPU ' + str(cpu) if cpu is not None and cpu >= 0 else 'any CPU'}"
+               f"{'' if all(x is not False for x in applied) else ' — NOT APPLIED in some runs (see logs)'}")
     out.append("")
     hdr = (f"{'run':<44} {'dur':>6} {'median':>7} {'p99':>7} {'p99.9':>7} {'max':>7} {'missed':>8} "
            f"{'steady':>7} {'late mean':>9} {'late max':>9} {'loop rate':>16}")
@@ -798,8 +876,14 @@ def render(report):
                 r["floor"] = True
                 r["lost"] = f[key]["lost"]
                 row(name, r, f"{f[key]['count']}")
+            if f.get("dds"):
+                r = dict(f["dds"])
+                r["missed_per_mille"] = None
+                r["floor"] = True
+                row(f"3 DDS floor (RustDDS), paced {o['floor_rate']:g} Hz", r, f"{r['count']}")
             out.append(f"{'':<44} (round trip send -> echo -> recv, two processes; 'dur' = pings; lost: "
-                       f"{f['paced']['lost']} / {f['back_to_back']['lost']})")
+                       f"{f['paced']['lost']} / {f['back_to_back']['lost']}"
+                       f"{' / ' + str(f['dds']['lost']) if f.get('dds') else ''})")
         else:
             row("3 UDP floor", f, "")
     for part, key, rows in (("scale", "pairs", "5 scale: {} pair(s), 1 kHz (worst plant)"),
@@ -874,6 +958,8 @@ def ratios(R):
         r["missed ours/rclpy"] = ratio(pair["missed_per_mille"], rc["missed_per_mille"])
     if pair.get("ok") and fl.get("ok"):
         r["median ours/floor"] = ratio(pair["median_us"], fl["median_us"])
+        if fl.get("dds"):
+            r["median ours/DDS floor"] = ratio(pair["median_us"], fl["dds"]["median_us"])
     if rc.get("ok") and fl.get("ok"):
         r["median rclpy/floor"] = ratio(rc["median_us"], fl["median_us"])
     return r
@@ -903,6 +989,10 @@ def parse_args(argv):
     ap.add_argument("--rates", help="control rates of part 6 [Hz] (default 1000,2000,4000; quick 1000,2000)")
     ap.add_argument("--rate-duration", type=float, help="seconds per rate (default 20; quick 5)")
     ap.add_argument("--threshold", type=float, default=1.0, help="missed-period threshold [‰] of parts 5, 6")
+    ap.add_argument("--realtime-priority", type=int, default=0,
+                    help="SCHED_FIFO priority of every loop (realtime.priority; 0 = normal scheduling)")
+    ap.add_argument("--cpu", type=int, default=-1, help="CPU of every loop (realtime.cpu; -1 = any)")
+    ap.add_argument("--dds-floor-count", type=int, help="pings of part 3's DDS floor (default 20000; quick 3000)")
     ap.add_argument("--discovery-timeout", type=float, default=30.0,
                     help="seconds to wait for a plant's first command")
     ap.add_argument("--part-timeout", type=float, help="override every part's timeout [s]")
@@ -916,6 +1006,7 @@ def parse_args(argv):
     q = a.quick
     a.duration = a.duration if a.duration is not None else (5.0 if q else 60.0)
     a.floor_count = a.floor_count if a.floor_count is not None else (3000 if q else 60000)
+    a.dds_floor_count = a.dds_floor_count if a.dds_floor_count is not None else (3000 if q else 20000)
     a.scale_duration = a.scale_duration if a.scale_duration is not None else (5.0 if q else 20.0)
     a.rate_duration = a.rate_duration if a.rate_duration is not None else (5.0 if q else 20.0)
     a.scale_n = [int(x) for x in (a.scale_n or ("1,2" if q else "1,2,4,8")).split(",") if x.strip()]
@@ -944,7 +1035,7 @@ def main(argv):
         subprocess.run(["cargo", "build", "--release", "-q", "--bins", "--examples"], cwd=REPO, check=True)
     need = {PLANT, CONTROLLER}
     if "floor" in args.part_list:
-        need.add(UDP_FLOOR)
+        need.update((UDP_FLOOR, DDS_FLOOR))
     if "lockstep" in args.part_list:
         need.add(FJR)
     missing = [str(p) for p in sorted(need) if not os.access(p, os.X_OK)]

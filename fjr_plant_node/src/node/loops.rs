@@ -49,9 +49,10 @@ impl PlantNode {
                 None
             }
         };
+        let mut due = start + deadlines.advance();
+        self.arm(&mut wait, due);
         self.publish_state(self.stamp(), 0.0, &Vector2::zeros());
         while !*stop.borrow() && max_time.map_or(true, |m| self.logic.t() < m) {
-            let due = start + deadlines.advance();
             let waited = match wait.as_mut() {
                 Some(w) => w.until(due, |_| {
                     let now = self.wall();
@@ -74,6 +75,9 @@ impl PlantNode {
             self.window.period(deadlines.woke(woke));
             let now = woke.as_secs_f64();
             let tau = self.step(now);
+            // The next deadline is set before the state goes out (see ReadyWait::arm).
+            due = start + deadlines.advance();
+            self.arm(&mut wait, due);
             self.publish_state(self.stamp(), now, &tau);
             self.maybe_diagnostics(now);
         }
@@ -81,6 +85,18 @@ impl PlantNode {
             w.release(&mut self.torque_sub);
         }
         Ok(self.summary())
+    }
+
+    /// Sets the wait's timer to `due`; on failure the loop goes on without the wait.
+    fn arm(&mut self, wait: &mut Option<ReadyWait>, due: Instant) {
+        if let Some(Err(e)) = wait.as_mut().map(|w| w.arm(due)) {
+            self.shell.log().warn(format_args!(
+                "setting the deadline timer failed ({e}): commands are timed at the tick from now"
+            ));
+            if let Some(w) = wait.take() {
+                w.release(&mut self.torque_sub);
+            }
+        }
     }
 
     pub(super) async fn run_lockstep(

@@ -1,0 +1,278 @@
+//! The DDS floor for the node pair: a round trip through ros2-client/RustDDS between two processes
+//! with nothing else on the path — one small `sensor_msgs/JointState` (a torque command's shape)
+//! out, the same sample echoed back, each side a plain thread blocked on its subscription, the
+//! control-stream QoS of the nodes (offered reliable, subscribed best-effort keep-last 1) and the
+//! same realtime options (`--priority`, `--cpu`, as `realtime.priority` / `realtime.cpu`).
+//! `scripts/bench` compares the nodes' state-to-command latency with it: what the pair adds on top
+//! of this is fjr's own (the plant's step, the controller's law, the larger state sample); what
+//! this costs above the raw UDP floor (`udp_floor`) is the DDS stack's (three thread hand-offs each
+//! way: writer thread → event loop → socket → event loop → reader thread).
+//!
+//! ```sh
+//! cargo build --release --example dds_floor
+//! scripts/netns sh -c 'target/release/examples/dds_floor pong & \
+//!     target/release/examples/dds_floor ping --count 20000 --rate 1000 --quit'
+//! ```
+//!
+//! `pong`: echoes every ping until it receives one named `QUIT`. `ping`: waits until the pong
+//! answers (discovery), then sends `--count` pings one at a time (the next only after the answer
+//! or its 1 s timeout), paced on absolute deadlines at `--rate` Hz, and prints the round-trip
+//! time from `publish` to taking the echo, as a human line and a `json: {...}` line like
+//! `udp_floor`'s. `ROS_DOMAIN_ID` selects the domain.
+
+use fjr_msgs::{Header, JointState, Time};
+use fjr_ros::context::{control_qos, create_context, state_qos};
+use fjr_ros::names::NodeIdentity;
+use fjr_ros::realtime::Realtime;
+use fjr_ros::ros_args::RosArgs;
+use fjr_ros::topics::{publisher_abs, subscription_abs};
+use fjr_ros::wait::ReadyWait;
+use ros2_client::{Context, Node, NodeOptions, Publisher, Subscription};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+const USAGE: &str = "usage: dds_floor pong [--priority P] [--cpu C]\n       \
+    dds_floor ping [--count N] [--rate HZ] [--warmup N] [--priority P] [--cpu C] [--quit]";
+
+struct Args {
+    mode: String,
+    count: usize,
+    rate: f64,
+    warmup: usize,
+    quit: bool,
+    realtime: Realtime,
+}
+
+fn parse() -> Result<Args, String> {
+    let mut it = std::env::args().skip(1);
+    let mode = it.next().ok_or("missing mode")?;
+    if mode != "ping" && mode != "pong" {
+        return Err(format!("unknown mode {mode}"));
+    }
+    let mut a = Args {
+        mode,
+        count: 20_000,
+        rate: 1000.0,
+        warmup: 200,
+        quit: false,
+        realtime: Realtime::default(),
+    };
+    let (mut priority, mut cpu) = (0i64, -1i64);
+    while let Some(flag) = it.next() {
+        let mut val = || it.next().ok_or(format!("{flag} needs a value"));
+        let bad = |e: std::num::ParseIntError| format!("{flag}: {e}");
+        match flag.as_str() {
+            "--count" => a.count = val()?.parse().map_err(bad)?,
+            "--warmup" => a.warmup = val()?.parse().map_err(bad)?,
+            "--rate" => a.rate = val()?.parse().map_err(|e| format!("--rate: {e}"))?,
+            "--priority" => priority = val()?.parse().map_err(bad)?,
+            "--cpu" => cpu = val()?.parse().map_err(bad)?,
+            "--quit" => a.quit = true,
+            _ => return Err(format!("unknown argument {flag}")),
+        }
+    }
+    if !(a.rate > 0.0 && a.rate.is_finite()) {
+        return Err("--rate must be > 0".into());
+    }
+    a.realtime = Realtime::new(priority, cpu);
+    Ok(a)
+}
+
+/// The context, its DDS threads on the transport's scheduling.
+fn context(rt: &Realtime) -> anyhow::Result<Context> {
+    let (ctx, scheduled) = rt.for_transport(create_context);
+    if let Err(e) = scheduled {
+        eprintln!(
+            "dds_floor: {}: DDS threads on normal scheduling ({e})",
+            rt.describe()
+        );
+    }
+    Ok(ctx?)
+}
+
+struct Ends {
+    _node: Node,
+    tx: Publisher<JointState>,
+    rx: Subscription<JointState>,
+}
+
+fn ends(ctx: &Context, name: &str, out: &str, inp: &str) -> anyhow::Result<Ends> {
+    let id = NodeIdentity::from_args(&RosArgs::default(), name, "/")?;
+    let mut node = ctx.new_node(id.node_name()?, NodeOptions::new().enable_rosout(false))?;
+    let tx = publisher_abs(&mut node, out, &state_qos())?;
+    let rx = subscription_abs(&mut node, inp, &control_qos())?;
+    Ok(Ends {
+        _node: node,
+        tx,
+        rx,
+    })
+}
+
+fn ping_msg(seq: u64) -> JointState {
+    JointState {
+        header: Header::new(Time::from_nanos(seq), ""),
+        name: vec!["joint1".into(), "joint2".into()],
+        effort: vec![0.5, -0.25],
+        ..Default::default()
+    }
+}
+
+fn pong(a: &Args) -> anyhow::Result<()> {
+    let ctx = context(&a.realtime)?;
+    let mut e = ends(&ctx, "dds_floor_pong", "/dds_floor/pong", "/dds_floor/ping")?;
+    if let Err(err) = a.realtime.enter_loop() {
+        eprintln!(
+            "dds_floor pong: {}: normal scheduling ({err})",
+            a.realtime.describe()
+        );
+    }
+    let mut wait = ReadyWait::new()?;
+    wait.register(&mut e.rx, 0)?;
+    eprintln!("dds_floor pong: echoing /dds_floor/ping");
+    let mut quit = false;
+    while !quit {
+        wait.until(Instant::now() + Duration::from_secs(3600), |_| {
+            while let Ok(Some((m, _))) = e.rx.take() {
+                if m.name.first().map(String::as_str) == Some("QUIT") {
+                    quit = true;
+                }
+                let _ = e.tx.publish(m);
+            }
+        })?;
+    }
+    wait.release(&mut e.rx);
+    eprintln!("dds_floor pong: quit");
+    Ok(())
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    sorted[rank - 1]
+}
+
+fn ping(a: &Args) -> anyhow::Result<()> {
+    let ctx = context(&a.realtime)?;
+    let mut e = ends(&ctx, "dds_floor_ping", "/dds_floor/ping", "/dds_floor/pong")?;
+    if let Err(err) = a.realtime.enter_loop() {
+        eprintln!(
+            "dds_floor ping: {}: normal scheduling ({err})",
+            a.realtime.describe()
+        );
+    }
+    let mut wait = ReadyWait::new()?;
+    wait.register(&mut e.rx, 0)?;
+    // Discovery: ping u64::MAX until it comes back (volatile QoS: pings before matching are lost).
+    let discovery = Instant::now() + Duration::from_secs(30);
+    let mut matched = false;
+    while !matched {
+        anyhow::ensure!(Instant::now() < discovery, "no pong within 30 s");
+        let _ = e.tx.publish(ping_msg(u64::MAX));
+        wait.until(Instant::now() + Duration::from_millis(50), |_| {
+            while let Ok(Some(_)) = e.rx.take() {
+                matched = true;
+            }
+        })?;
+    }
+    let period = Duration::from_secs_f64(1.0 / a.rate);
+    let mut rtts = Vec::with_capacity(a.count);
+    let mut lost = 0usize;
+    let start = Instant::now();
+    let mut next = Instant::now() + period;
+    for seq in 0..(a.warmup + a.count) as u64 {
+        if let Some(left) = next.checked_duration_since(Instant::now()) {
+            wait.until(Instant::now() + left, |_| {
+                while let Ok(Some(_)) = e.rx.take() {}
+            })?;
+        }
+        next += period;
+        let msg = ping_msg(seq);
+        let t0 = Instant::now();
+        let _ = e.tx.publish(msg);
+        let mut got = None;
+        wait.until_done(t0 + Duration::from_secs(1), |_| {
+            while let Ok(Some((m, _))) = e.rx.take() {
+                if m.header.stamp == Time::from_nanos(seq) {
+                    got = Some(t0.elapsed());
+                }
+            }
+            got.is_some()
+        })?;
+        if seq as usize >= a.warmup {
+            match got {
+                Some(d) => rtts.push(d.as_secs_f64() * 1e6),
+                None => lost += 1,
+            }
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    if a.quit {
+        let mut q = ping_msg(0);
+        q.name = vec!["QUIT".into()];
+        let _ = e.tx.publish(q);
+        // Let the event loop send it before the process (and its writer) goes.
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    wait.release(&mut e.rx);
+    let mean = rtts.iter().sum::<f64>() / rtts.len().max(1) as f64;
+    rtts.sort_by(f64::total_cmp);
+    let (med, p99, p999) = (
+        quantile(&rtts, 0.5),
+        quantile(&rtts, 0.99),
+        quantile(&rtts, 0.999),
+    );
+    let max = rtts.last().copied().unwrap_or(f64::NAN);
+    let min = rtts.first().copied().unwrap_or(f64::NAN);
+    println!(
+        "dds_floor: {} round trips ({} Hz, {} warm-up pings not counted, {lost} lost; {}) in {wall:.2} s: \
+         min {min:.1} µs, median {med:.1} µs, mean {mean:.1} µs, p99 {p99:.1} µs, p99.9 {p999:.1} µs, max {max:.1} µs",
+        rtts.len(),
+        a.rate,
+        a.warmup,
+        a.realtime.describe()
+    );
+    let num = |x: f64| {
+        if x.is_finite() {
+            format!("{x:.1}")
+        } else {
+            "null".into()
+        }
+    };
+    println!(
+        "json: {{\"count\": {}, \"lost\": {lost}, \"rate_hz\": {}, \"warmup\": {}, \"priority\": {}, \
+         \"cpu\": {}, \"wall_s\": {wall:.3}, \"min_us\": {}, \"median_us\": {}, \"mean_us\": {}, \
+         \"p99_us\": {}, \"p999_us\": {}, \"max_us\": {}}}",
+        rtts.len(),
+        a.rate,
+        a.warmup,
+        a.realtime.priority,
+        a.realtime.cpu.map_or("null".to_string(), |c| c.to_string()),
+        num(min),
+        num(med),
+        num(mean),
+        num(p99),
+        num(p999),
+        num(max)
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let a = match parse() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("dds_floor: {e}\n{USAGE}");
+            return ExitCode::from(2);
+        }
+    };
+    let r = if a.mode == "pong" { pong(&a) } else { ping(&a) };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("dds_floor {}: {e:#}", a.mode);
+            ExitCode::from(1)
+        }
+    }
+}
