@@ -1,5 +1,5 @@
-//! Realtime scheduling of a node's 1 kHz path: a SCHED_FIFO priority and a CPU for its loop thread
-//! and for the DDS threads that carry its samples (parameters `realtime.priority`, `realtime.cpu`),
+//! Realtime scheduling of a node's 1 kHz path: a SCHED_FIFO priority for its loop thread and a CPU
+//! for it and the DDS threads that carry its samples (parameters `realtime.priority`, `realtime.cpu`),
 //! the way ros2_control's controller manager takes `thread_priority` and `cpu_affinity`.
 //!
 //! A state's round trip crosses six threads: the plant's loop, the plant's RustDDS event loop, the
@@ -8,14 +8,18 @@
 //! - **One CPU for all of them** (`realtime.cpu`, the same in both nodes): every hand-off is a
 //!   context switch on a running CPU instead of an inter-processor wake-up of an idle one, which
 //!   on a virtual machine costs tens of microseconds each.
-//! - **The DDS threads one priority above the loops** (`realtime.priority` for the loops): a loop
-//!   that has just written a sample is preempted at once by the event loop that sends it, instead
-//!   of finishing its other work (the users' topics, the controller's state) first; and the chain
-//!   preempts every normal thread on that CPU.
+//! - **SCHED_FIFO for the loops** (`realtime.priority`): a loop runs the moment its sample or
+//!   deadline is there, ahead of every normal thread on that CPU. The DDS threads keep normal
+//!   scheduling: RustDDS's event loop is not written for a realtime priority — given one (one above
+//!   the loops, so that it would carry a written sample at once), it was seen spinning at 100 % of
+//!   its CPU right after start-up, starving the threads it waited for (SCHED_FIFO does not share a
+//!   CPU between equal priorities), twice in a few dozen runs. A loop always blocks again within its
+//!   period, so the DDS threads get the CPU between the loops' turns.
 //!
-//! RustDDS starts its threads inside `Context::new`; they inherit the scheduling of the thread
-//! that creates the context, so [`Realtime::for_transport`] wraps that call and then restores the
-//! creating thread's own scheduling. A loop thread calls [`Realtime::enter_loop`] when it starts.
+//! RustDDS starts its threads inside `Context::new`; they inherit the CPU affinity of the thread
+//! that creates the context, so [`Realtime::for_transport`] wraps that call (pinning, no priority)
+//! and then restores the creating thread's own. A loop thread calls [`Realtime::enter_loop`] when it
+//! starts.
 //! Without the privilege (CAP_SYS_NICE, or an rtprio limit: `ulimit -r`, `/etc/security/limits.conf`)
 //! both return the OS error and the node runs on normal scheduling with a warning.
 
@@ -24,7 +28,7 @@ use std::io;
 /// The realtime scheduling a node asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Realtime {
-    /// SCHED_FIFO priority of the loop thread (the DDS threads get one more); 0 = normal.
+    /// SCHED_FIFO priority of the loop thread; 0 = normal.
     pub priority: i32,
     /// The CPU of the loop thread and the DDS threads; None = any.
     pub cpu: Option<usize>,
@@ -44,15 +48,15 @@ impl Realtime {
         self.priority == 0 && self.cpu.is_none()
     }
 
-    /// Runs `f` (creating the DDS context) with the calling thread on the transport's scheduling
-    /// (CPU, priority + 1), so that the threads `f` starts inherit it, then restores the calling
-    /// thread's own. The error says what could not be set (the threads then run as they were).
+    /// Runs `f` (creating the DDS context) with the calling thread pinned to the CPU, so that the
+    /// threads `f` starts inherit it (on normal scheduling, see the module), then restores the
+    /// calling thread's own. The error says what could not be set (the threads then run as they were).
     pub fn for_transport<T>(&self, f: impl FnOnce() -> T) -> (T, io::Result<()>) {
-        if self.is_off() {
+        if self.cpu.is_none() {
             return (f(), Ok(()));
         }
         let saved = imp::Saved::current();
-        let set = imp::apply(self.cpu, (self.priority > 0).then_some(self.priority + 1));
+        let set = imp::apply(self.cpu, None);
         let out = f();
         if let Ok(saved) = saved {
             saved.restore();

@@ -17,8 +17,8 @@ itself under `scripts/netns` when a non-loopback interface is up, or refuses wit
   6 rate      control_rate 1, 2, 4 kHz, one pair
 
 With --realtime-priority P and --cpu C every loop runs as `realtime.priority:=P realtime.cpu:=C`
-(SCHED_FIFO P for the loop threads, P+1 for the DDS threads, all on CPU C), the rclpy PD process and
-the floors under `taskset -c C chrt -f P` alike; SCHED_FIFO needs real root, so the bench then
+(SCHED_FIFO P for the loop threads, the DDS threads on normal scheduling, all on CPU C), the rclpy
+PD process and the UDP floor under `taskset -c C chrt -f P` alike (the whole process); SCHED_FIFO needs real root, so the bench then
 re-executes itself under `scripts/netns --root` (a plain network namespace keeping root's
 capabilities). Whether the nodes got it is read from their logs (results: realtime_applied).
 
@@ -834,7 +834,7 @@ def render(report):
     out.append(f"fjr bench — {report['date']} — {m['cpu_model']}, {m['cores']} cores, {m['kernel']}, "
                f"HEAD {(m['git_head'] or '?')[:12]}{' (+ uncommitted changes)' if m['git_dirty'] else ''}"
                f"{' — QUICK MODE' if o['quick'] else ''}")
-    sched = (f"loops SCHED_FIFO {o.get('realtime_priority')} (DDS threads +1)" if o.get("realtime_priority")
+    sched = (f"loops SCHED_FIFO {o.get('realtime_priority')} (DDS threads normal)" if o.get("realtime_priority")
              else "loops on normal scheduling")
     cpu = o.get("cpu", -1)
     applied = [r.get("realtime_applied") for r in R.values() if isinstance(r, dict) and "realtime_applied" in r]

@@ -72,8 +72,8 @@ declare_params! {
             "Period of /diagnostics messages.";
         realtime_priority: i64 = "realtime.priority", 0, Range(0.0, 98.0), "", ReadOnly,
             "0: normal scheduling. 1–98: SCHED_FIFO at this priority for the node's 1 kHz loop \
-            thread, one above for its DDS threads (needs CAP_SYS_NICE or `ulimit -r`; without, a \
-            warning and normal scheduling). Set per node or under `/**`.";
+            thread (its DDS threads keep normal scheduling; needs CAP_SYS_NICE or `ulimit -r`; \
+            without, a warning and normal scheduling). Set per node or under `/**`.";
         realtime_cpu: i64 = "realtime.cpu", -1, Range(-1.0, 1023.0), "", ReadOnly,
             "-1: any CPU. n: pin the node's 1 kHz loop thread and its DDS threads to CPU n (the \
             same n in both nodes keeps the round trip on one CPU, see BENCHMARKS.md).";
