@@ -20,6 +20,9 @@
 //! time from `publish` to taking the echo, as a human line and a `json: {...}` line like
 //! `udp_floor`'s. `ROS_DOMAIN_ID` selects the domain.
 
+#[path = "common/round_trips.rs"]
+mod round_trips;
+
 use fjr_msgs::{Header, JointState, Time};
 use fjr_ros::context::{control_qos, create_context, state_qos};
 use fjr_ros::names::NodeIdentity;
@@ -28,6 +31,7 @@ use fjr_ros::ros_args::RosArgs;
 use fjr_ros::topics::{publisher_abs, subscription_abs};
 use fjr_ros::wait::ReadyWait;
 use ros2_client::{Context, Node, NodeOptions, Publisher, Subscription};
+use round_trips::RoundTrips;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -145,14 +149,6 @@ fn pong(a: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[rank - 1]
-}
-
 fn ping(a: &Args) -> anyhow::Result<()> {
     let ctx = context(&a.realtime)?;
     let mut e = ends(&ctx, "dds_floor_ping", "/dds_floor/ping", "/dds_floor/pong")?;
@@ -216,45 +212,24 @@ fn ping(a: &Args) -> anyhow::Result<()> {
         std::thread::sleep(Duration::from_millis(200));
     }
     wait.release(&mut e.rx);
-    let mean = rtts.iter().sum::<f64>() / rtts.len().max(1) as f64;
-    rtts.sort_by(f64::total_cmp);
-    let (med, p99, p999) = (
-        quantile(&rtts, 0.5),
-        quantile(&rtts, 0.99),
-        quantile(&rtts, 0.999),
-    );
-    let max = rtts.last().copied().unwrap_or(f64::NAN);
-    let min = rtts.first().copied().unwrap_or(f64::NAN);
+    let r = RoundTrips::of(rtts);
     println!(
-        "dds_floor: {} round trips ({} Hz, {} warm-up pings not counted, {lost} lost; {}) in {wall:.2} s: \
-         min {min:.1} µs, median {med:.1} µs, mean {mean:.1} µs, p99 {p99:.1} µs, p99.9 {p999:.1} µs, max {max:.1} µs",
-        rtts.len(),
+        "dds_floor: {} round trips ({} Hz, {} warm-up pings not counted, {lost} lost; {}) in {wall:.2} s: {}",
+        r.count,
         a.rate,
         a.warmup,
-        a.realtime.describe()
+        a.realtime.describe(),
+        r.line()
     );
-    let num = |x: f64| {
-        if x.is_finite() {
-            format!("{x:.1}")
-        } else {
-            "null".into()
-        }
-    };
     println!(
         "json: {{\"count\": {}, \"lost\": {lost}, \"rate_hz\": {}, \"warmup\": {}, \"priority\": {}, \
-         \"cpu\": {}, \"wall_s\": {wall:.3}, \"min_us\": {}, \"median_us\": {}, \"mean_us\": {}, \
-         \"p99_us\": {}, \"p999_us\": {}, \"max_us\": {}}}",
-        rtts.len(),
+         \"cpu\": {}, \"wall_s\": {wall:.3}, {}}}",
+        r.count,
         a.rate,
         a.warmup,
         a.realtime.priority,
         a.realtime.cpu.map_or("null".to_string(), |c| c.to_string()),
-        num(min),
-        num(med),
-        num(mean),
-        num(p99),
-        num(p999),
-        num(max)
+        r.json_fields()
     );
     Ok(())
 }

@@ -15,6 +15,10 @@
 //! round-trip time from `send` to the matching `recv`: a human line and a `json: {...}` line.
 //! Each ping carries its sequence number; a late answer to an earlier ping is skipped. Std only.
 
+#[path = "common/round_trips.rs"]
+mod round_trips;
+
+use round_trips::RoundTrips;
 use std::net::UdpSocket;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -83,15 +87,6 @@ fn server(a: &Args) -> std::io::Result<()> {
     }
 }
 
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    // Nearest rank, as the plant's latency tracker reports its quantiles.
-    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[rank - 1]
-}
-
 fn client(a: &Args) -> std::io::Result<()> {
     let sock = UdpSocket::bind("127.0.0.1:0")?;
     sock.connect(&a.server)?;
@@ -146,48 +141,27 @@ fn client(a: &Args) -> std::io::Result<()> {
     if a.quit {
         sock.send(b"QUIT")?;
     }
-    let mean = rtts.iter().sum::<f64>() / rtts.len().max(1) as f64;
-    rtts.sort_by(f64::total_cmp);
-    let (med, p99, p999) = (
-        quantile(&rtts, 0.5),
-        quantile(&rtts, 0.99),
-        quantile(&rtts, 0.999),
-    );
-    let max = rtts.last().copied().unwrap_or(f64::NAN);
-    let min = rtts.first().copied().unwrap_or(f64::NAN);
+    let r = RoundTrips::of(rtts);
     let rate = if a.rate > 0.0 {
         format!("{} Hz", a.rate)
     } else {
         "as fast as possible".to_string()
     };
     println!(
-        "udp_floor: {} round trips of {} bytes ({rate}, {} warm-up pings not counted, {lost} lost) in {wall:.2} s: \
-         min {min:.1} µs, median {med:.1} µs, mean {mean:.1} µs, p99 {p99:.1} µs, p99.9 {p999:.1} µs, max {max:.1} µs",
-        rtts.len(),
+        "udp_floor: {} round trips of {} bytes ({rate}, {} warm-up pings not counted, {lost} lost) in {wall:.2} s: {}",
+        r.count,
         a.size,
-        a.warmup
+        a.warmup,
+        r.line()
     );
-    let num = |x: f64| {
-        if x.is_finite() {
-            format!("{x:.1}")
-        } else {
-            "null".into()
-        }
-    };
     println!(
         "json: {{\"count\": {}, \"lost\": {lost}, \"size_bytes\": {}, \"rate_hz\": {}, \"warmup\": {}, \
-         \"wall_s\": {wall:.3}, \"min_us\": {}, \"median_us\": {}, \"mean_us\": {}, \"p99_us\": {}, \
-         \"p999_us\": {}, \"max_us\": {}}}",
-        rtts.len(),
+         \"wall_s\": {wall:.3}, {}}}",
+        r.count,
         a.size,
         a.rate,
         a.warmup,
-        num(min),
-        num(med),
-        num(mean),
-        num(p99),
-        num(p999),
-        num(max)
+        r.json_fields()
     );
     Ok(())
 }

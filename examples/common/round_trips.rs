@@ -1,0 +1,66 @@
+//! Round-trip statistics of the floor examples (`udp_floor`, `dds_floor`): nearest-rank
+//! quantiles, as the plant's latency tracker reports them, a human line and a JSON object.
+
+/// Statistics of round-trip times \[µs\] (NaN when there are none).
+pub struct RoundTrips {
+    pub count: usize,
+    pub min: f64,
+    pub median: f64,
+    pub mean: f64,
+    pub p99: f64,
+    pub p999: f64,
+    pub max: f64,
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    sorted[rank - 1]
+}
+
+impl RoundTrips {
+    /// From the measured times \[µs\], in any order.
+    pub fn of(mut rtts: Vec<f64>) -> Self {
+        rtts.sort_by(f64::total_cmp);
+        let nan = f64::NAN;
+        RoundTrips {
+            count: rtts.len(),
+            min: rtts.first().copied().unwrap_or(nan),
+            median: quantile(&rtts, 0.5),
+            mean: rtts.iter().sum::<f64>() / rtts.len().max(1) as f64,
+            p99: quantile(&rtts, 0.99),
+            p999: quantile(&rtts, 0.999),
+            max: rtts.last().copied().unwrap_or(nan),
+        }
+    }
+
+    /// `min … µs, median … µs, mean … µs, p99 … µs, p99.9 … µs, max … µs`.
+    pub fn line(&self) -> String {
+        format!(
+            "min {:.1} µs, median {:.1} µs, mean {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs",
+            self.min, self.median, self.mean, self.p99, self.p999, self.max
+        )
+    }
+
+    /// `"min_us": …, "median_us": …, …` (null for NaN), to close a JSON object.
+    pub fn json_fields(&self) -> String {
+        let num = |x: f64| {
+            if x.is_finite() {
+                format!("{x:.1}")
+            } else {
+                "null".into()
+            }
+        };
+        format!(
+            "\"min_us\": {}, \"median_us\": {}, \"mean_us\": {}, \"p99_us\": {}, \"p999_us\": {}, \"max_us\": {}",
+            num(self.min),
+            num(self.median),
+            num(self.mean),
+            num(self.p99),
+            num(self.p999),
+            num(self.max)
+        )
+    }
+}
