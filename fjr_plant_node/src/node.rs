@@ -54,8 +54,6 @@ pub struct PlantSummary {
     pub phase: Phase,
     /// Samples refused and writers replaced, over every publisher (see [`ResilientPublisher`]).
     pub publishers: PublisherHealth,
-    /// States the users' topics skipped because their thread fell behind (see [`UserTopics`]).
-    pub users_dropped: u64,
     /// State-to-command latency and missed periods over the run.
     pub latency: LatencySummary,
 }
@@ -337,7 +335,6 @@ impl PlantNode {
             counters: self.logic.counters(),
             phase: self.logic.phase(),
             publishers: self.shell.health(&self.out) + self.users.health(),
-            users_dropped: self.users.dropped(),
             latency: self.answers.run(),
         }
     }

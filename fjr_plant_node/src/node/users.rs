@@ -133,11 +133,6 @@ impl UserTopics {
         locked(&self.outputs).health()
     }
 
-    /// States not published on the users' topics because the queue was full.
-    pub fn dropped(&self) -> u64 {
-        self.dropped
-    }
-
     /// Publishes every state handed over so far and stops the thread (later states are dropped).
     pub fn finish(&mut self) {
         self.tx = None;
