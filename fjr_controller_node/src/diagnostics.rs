@@ -90,6 +90,7 @@ pub fn status(r: &ControllerReport<'_>, hardware_id: String) -> DiagnosticStatus
             KeyValue::new("out_of_order_states", c.out_of_order),
             KeyValue::new("saturated_periods", c.saturated),
             KeyValue::new("stale_events", c.stale_events),
+            KeyValue::new("skipped_states", c.skipped_states),
             KeyValue::new(
                 "mean_publish_time_us",
                 format!("{:.1}", r.publish_times.mean() * 1e6),

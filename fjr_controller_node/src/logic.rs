@@ -64,6 +64,9 @@ pub struct Counters {
     pub saturated: u64,
     /// Times the state stream went stale.
     pub stale_events: u64,
+    /// States that never arrived: gaps in the stamps of consecutive answered states, in periods
+    /// (each integrated over by the next answer).
+    pub skipped_states: u64,
 }
 
 /// The controller node's logic.
@@ -217,13 +220,20 @@ impl ControllerLogic {
                 ..last
             });
         }
-        if self.stale {
+        let restarted = std::mem::replace(&mut self.stale, false);
+        if restarted {
             // The stream is back: restart the observer and filters from this state, keep the
             // adaptive estimates.
-            self.stale = false;
             self.ctrl.restart();
         }
-        let output = self.ctrl.update(&m);
+        let periods = match self.last {
+            Some(l) if !restarted => self.periods_since(l.stamp, stamp),
+            _ => 1,
+        };
+        if periods > 1 {
+            self.counters.skipped_states += u64::from(periods - 1);
+        }
+        let output = self.ctrl.update_after(&m, periods);
         self.counters.answered += 1;
         if output.terms.saturated.iter().any(|&s| s) {
             self.counters.saturated += 1;
@@ -239,6 +249,17 @@ impl ControllerLogic {
         };
         self.last = Some(a);
         Some(a)
+    }
+
+    /// Control periods from the state stamped `from` to the one stamped `to` (the plant's stamps),
+    /// rounded, at least 1 and at most one state timeout's worth: a state lost on the way (best
+    /// effort) leaves a gap of 2, and the controller integrates over it
+    /// ([`Controller::update_after`](fjr_core::controller::Controller::update_after)).
+    fn periods_since(&self, from: Stamp, to: Stamp) -> u32 {
+        let dt = self.settings.controller.dt;
+        let max = (self.settings.state_timeout / dt).ceil().max(1.0);
+        let n = ((to - from) as f64 * 1e-9 / dt).round();
+        n.clamp(1.0, max) as u32
     }
 
     /// Checks for a stale state stream at `now`; returns true when it just became stale.
@@ -367,5 +388,44 @@ mod tests {
         let b = parts(&mut l, 2, Vector2::new(3.0, 0.0), 0.3).unwrap();
         assert!(!b.repeated && !l.is_stale());
         assert_eq!(l.counters().stale_events, 1);
+    }
+
+    /// A state lost on the way leaves a gap in the stamps: the next answer integrates over it (one
+    /// Euler step of the periods that passed) and the gap is counted.
+    #[test]
+    fn a_gap_in_the_stamps_is_integrated_over_and_counted() {
+        let p = ParamSet::defaults(CONTROLLER_PARAMS);
+        let mut l = ControllerLogic::new(&p).unwrap();
+        let mut twin = Controller::new(l.settings().controller.clone());
+        let m = |k: f64| Measurement {
+            q: Vector2::new(0.1 * k, 0.0),
+            dq: Vector2::new(0.2, 0.1),
+            theta: Vector2::new(0.25, 0.03 * k),
+            dtheta: Vector2::new(0.1, 0.0),
+            f_e: Vector2::zeros(),
+        };
+        let ms = 1_000_000;
+        for (stamp, periods) in [
+            (0, 1),
+            (ms, 1),
+            (4 * ms, 3),
+            (5 * ms + 300_000, 1),
+            (7 * ms, 2),
+        ] {
+            let a = l.measurement(stamp, m(stamp as f64 / 1e6), 0.0).unwrap();
+            assert_eq!(
+                a.output,
+                twin.update_after(&m(stamp as f64 / 1e6), periods),
+                "stamp {stamp}"
+            );
+        }
+        assert_eq!(l.counters().skipped_states, 3);
+        assert_eq!(l.counters().answered, 5);
+        // After a stale stream the controller restarts: no integration over the silence.
+        assert!(l.check_stale(1.0));
+        let a = l.measurement(900 * ms, m(9.0), 1.0).unwrap();
+        twin.restart();
+        assert_eq!(a.output, twin.update_after(&m(9.0), 1));
+        assert_eq!(l.counters().skipped_states, 3);
     }
 }

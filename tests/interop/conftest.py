@@ -121,13 +121,15 @@ def _filtered(text, limit=6000):
 
 @pytest.fixture
 def launch(ros_env, tmp_path, request):
-    """launch(kind, *ros_args, name=None, params_files=(PAPER,), params={}, ns=None, remaps={})"""
+    """launch(kind, *ros_args, name=None, params_files=(PAPER,), params={}, ns=None, remaps={}, prefix=())
+
+    `prefix` runs the process under a wrapper (e.g. `nsenter --net=...`, see twohosts.py)."""
     procs = []
 
     def _launch(kind, *extra, name=None, params_files=(PAPER,), params=None, ns=None, node_name=None,
-                remaps=None, env=None):
+                remaps=None, env=None, prefix=()):
         exe = binary({"plant": "fjr_plant_node", "controller": "fjr_controller_node"}.get(kind, kind))
-        argv = [str(exe), "--ros-args"]
+        argv = [*prefix, str(exe), "--ros-args"]
         for f in params_files:
             argv += ["--params-file", str(f)]
         for k, v in (params or {}).items():
@@ -145,10 +147,10 @@ def launch(ros_env, tmp_path, request):
         procs.append(p)
         return p
 
-    def _launch_script(name, script, *args, env=None):
+    def _launch_script(name, script, *args, env=None, prefix=()):
         e = dict(ros_env)
         e.update(env or {})
-        p = Proc(name, [PYTHON, str(script), *args], e, tmp_path)
+        p = Proc(name, [*prefix, PYTHON, str(script), *args], e, tmp_path)
         procs.append(p)
         return p
 
@@ -158,7 +160,7 @@ def launch(ros_env, tmp_path, request):
     bad = []
     for p in reversed(procs):
         rc = p.stop()
-        if rc not in (0,) and not p.argv[0] == PYTHON:
+        if rc not in (0,) and PYTHON not in p.argv:
             bad.append((p, rc))
     failed = getattr(request.node, "rep_call", None) is not None and request.node.rep_call.failed
     if failed or bad:

@@ -60,6 +60,13 @@ crate::params::spelled_enum! {
     }
 }
 
+impl Law {
+    /// The unified law, with or without s (the laws with an observer and adaptation).
+    pub fn is_unified(self) -> bool {
+        matches!(self, Law::Unified | Law::UnifiedNoS)
+    }
+}
+
 crate::params::spelled_enum! {
     /// Reading of the bracket in Eq.(11) (parameter `vibration_suppression.bracket`).
     #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -275,6 +282,24 @@ pub struct ControllerState {
     pub ddtheta_hat_d: Vector2<f64>,
     /// Filtered ω.
     pub omega: f64,
+    /// The derivatives the last update integrated with, for coasting over missed measurements
+    /// ([`Controller::update_after`]).
+    pub rates: Rates,
+}
+
+/// The time derivatives of the integrated states at the last measurement (unified law).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Rates {
+    /// p̂̇_q, Eq.(10).
+    pub dp_q: Vector3<f64>,
+    /// p̂̇_θ, Eq.(25).
+    pub dp_theta: Vector4<f64>,
+    /// θ̂̇_d, Eq.(20), first line.
+    pub dtheta_hat_d: Vector2<f64>,
+    /// φ̇, Eq.(20), second line.
+    pub dphi: Vector2<f64>,
+    /// (p̂̇_θbo, p̂̇_θdo), Eq.(21).
+    pub dp_theta_o: Vector4<f64>,
 }
 
 /// The controller: a law, its configuration and its state.
@@ -283,6 +308,8 @@ pub struct Controller {
     cfg: ControllerConfig,
     st: ControllerState,
     fixed: Baseline,
+    /// Time since the previous measurement \[s\]: the sample time of this update's filters.
+    elapsed: f64,
 }
 
 /// β and ω of one period, Eqs.(6)–(7), with ω after the optional filter.
@@ -298,7 +325,13 @@ impl Controller {
     pub fn new(cfg: ControllerConfig) -> Self {
         let st = Self::initial_state(&cfg);
         let fixed = Baseline::of(&cfg);
-        Self { cfg, st, fixed }
+        let elapsed = cfg.dt;
+        Self {
+            cfg,
+            st,
+            fixed,
+            elapsed,
+        }
     }
 
     fn initial_state(cfg: &ControllerConfig) -> ControllerState {
@@ -339,7 +372,29 @@ impl Controller {
     }
 
     /// One control period: returns τ for the coming period and advances the internal states.
+    /// `m` is one period after the previous measurement ([`update_after`](Self::update_after)`(m, 1)`).
     pub fn update(&mut self, m: &Measurement) -> Output {
+        self.update_after(m, 1)
+    }
+
+    /// As [`update`](Self::update), for a measurement `periods` control periods after the previous
+    /// one (a lost sample in between: `periods` = 2).
+    ///
+    /// The paper's laws are continuous; this controller integrates them by forward Euler, one step
+    /// per measurement. When measurements are missed, the step spans the time that passed, not one
+    /// period: the estimates and the observer (Eqs.(10), (20), (21), (25)) are first carried over the
+    /// `periods − 1` missed periods with the derivatives of the last measurement (so that together
+    /// with the last update's own step they make one Euler step of `periods`·dt), and the two filters
+    /// (θ̂̈_d's difference and ω's) use `periods`·dt as their sample time. Counting every sample as
+    /// one period instead would run the controller's clock slow by the loss rate (at 20 % loss its
+    /// observer would integrate 0.8 s per second). `periods` ≤ 1 is one period; before the first
+    /// measurement and after [`restart`](Self::restart) there is nothing to carry.
+    pub fn update_after(&mut self, m: &Measurement, periods: u32) -> Output {
+        let periods = periods.max(1);
+        self.elapsed = f64::from(periods) * self.cfg.dt;
+        if periods > 1 && self.st.initialized && self.cfg.law.is_unified() {
+            self.coast(f64::from(periods - 1) * self.cfg.dt);
+        }
         match self.cfg.law {
             Law::Unified | Law::UnifiedNoS => self.update_unified(m),
             Law::MotorPd => self.update_motor_pd(m),
@@ -360,7 +415,7 @@ impl Controller {
         let omega = if !self.st.initialized || tc <= 0.0 {
             raw
         } else {
-            self.st.omega + (raw - self.st.omega) * (1.0 - (-c.dt / tc).exp())
+            self.st.omega + (raw - self.st.omega) * (1.0 - (-self.elapsed / tc).exp())
         };
         Weight {
             beta,

@@ -4,7 +4,7 @@
 //! the states over the period by forward Euler (`&mut self`).
 
 use super::UnifiedGains;
-use super::{classify, Controller, Law, Measurement, ObserverInit, Output, SBracket, Terms};
+use super::{classify, Controller, Law, Measurement, ObserverInit, Output, Rates, SBracket, Terms};
 use crate::model::gravity_regressor;
 use nalgebra::{Vector2, Vector3, Vector4};
 
@@ -116,7 +116,8 @@ impl Controller {
         let st = &self.st;
         let g = &c.gains;
         let k = &c.stiffness;
-        let dt = c.dt;
+        // The filter's sample time: the time since the previous measurement (Controller::update_after).
+        let dt = self.elapsed;
         let w = self.weight(&m.f_e);
 
         // Eq.(11), Eq.(9).
@@ -226,23 +227,39 @@ impl Controller {
     /// (Eqs.(10), (20), (21), (25)), stores the filters' new values and applies the projection of
     /// Eq.(21), B̂_o ≥ max(B̂, floor), D̂_θo ≥ 0, when it is configured.
     pub(super) fn advance_unified(&mut self, step: &UnifiedStep) {
-        let dt = self.cfg.dt;
         let st = &mut self.st;
         st.omega = step.omega;
         st.ddtheta_hat_d = step.ddtheta_hat_d;
         st.prev_dtheta_hat_d = step.dtheta_hat_d;
-        st.p_q += step.dp_q * dt;
-        st.p_theta += step.dp_theta * dt;
-        st.theta_hat_d = step.theta_hat_d + step.dtheta_hat_d * dt;
-        st.phi = step.phi + step.dphi * dt;
-        st.p_theta_o += step.dp_theta_o * dt;
+        st.theta_hat_d = step.theta_hat_d;
+        st.phi = step.phi;
+        st.rates = Rates {
+            dp_q: step.dp_q,
+            dp_theta: step.dp_theta,
+            dtheta_hat_d: step.dtheta_hat_d,
+            dphi: step.dphi,
+            dp_theta_o: step.dp_theta_o,
+        };
+        st.initialized = true;
+        self.coast(self.cfg.dt);
+    }
+
+    /// Carries the integrated states over `h` seconds by forward Euler with the derivatives of the
+    /// last measurement, then applies the projection of Eq.(21) when it is configured.
+    pub(super) fn coast(&mut self, h: f64) {
+        let st = &mut self.st;
+        let r = st.rates;
+        st.p_q += r.dp_q * h;
+        st.p_theta += r.dp_theta * h;
+        st.theta_hat_d += r.dtheta_hat_d * h;
+        st.phi += r.dphi * h;
+        st.p_theta_o += r.dp_theta_o * h;
         if let Some(floor) = self.cfg.observer_inertia_floor {
             for i in 0..2 {
                 st.p_theta_o[i] = st.p_theta_o[i].max(st.p_theta[i]).max(floor);
                 st.p_theta_o[2 + i] = st.p_theta_o[2 + i].max(0.0);
             }
         }
-        st.initialized = true;
     }
 }
 
@@ -430,6 +447,51 @@ mod tests {
             assert_eq!(out, step.output);
             c.advance_unified(&step);
             assert_eq!(*c.state(), *twin.state());
+        }
+    }
+
+    /// A measurement `n` periods after the previous one is one Euler step of n·dt: the same as a
+    /// controller whose period is n·dt, up to rounding (the carried state is x + dt·f + (n−1)·dt·f
+    /// there, x + n·dt·f here). One period is `update`, bit for bit.
+    #[test]
+    fn update_after_n_periods_is_one_euler_step_of_n_periods() {
+        let m = |k: f64| Measurement {
+            q: Vector2::new(0.1 + 0.01 * k, 0.2),
+            dq: Vector2::new(0.3, -0.1 * k),
+            theta: Vector2::new(0.35, 0.25 + 0.02 * k),
+            dtheta: Vector2::new(0.5, 0.1),
+            f_e: Vector2::new(1.0 + k, 2.5),
+        };
+        let mut cfg = paper_config();
+        cfg.omega_fall_time_constant = 0.02;
+        cfg.omega_rise_time_constant = 0.05;
+        for n in [2u32, 3, 7] {
+            let mut per = Controller::new(cfg.clone());
+            let mut long = cfg.clone();
+            long.dt = f64::from(n) * cfg.dt;
+            let mut long = Controller::new(long);
+            let (mut one, mut plain) = (Controller::new(cfg.clone()), Controller::new(cfg.clone()));
+            for k in 0..4 {
+                let x = m(f64::from(k));
+                let a = per.update_after(&x, n);
+                let b = long.update(&x);
+                assert!(
+                    (a.tau - b.tau).norm() < 1e-9,
+                    "n = {n}, k = {k}: {} vs {}",
+                    a.tau,
+                    b.tau
+                );
+                assert!((a.terms.omega - b.terms.omega).abs() < 1e-12);
+                // The state each period starts from: carried over the n periods in both.
+                let (ta, tb) = (a.terms, b.terms);
+                assert!((ta.theta_hat_d - tb.theta_hat_d).norm() < 1e-12);
+                assert!(
+                    (ta.p_theta - tb.p_theta).norm() < 1e-9 && (ta.p_q - tb.p_q).norm() < 1e-12
+                );
+                assert!((ta.e_s - tb.e_s).norm() < 1e-9, "{} vs {}", ta.e_s, tb.e_s);
+                assert_eq!(one.update_after(&x, 1), plain.update(&x));
+                assert_eq!(one.state(), plain.state());
+            }
         }
     }
 }

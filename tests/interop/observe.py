@@ -1,0 +1,73 @@
+"""A bystander on the plant's host, for the two-host fault tests (tests/interop/test_two_hosts.py).
+
+Runs as its own process inside the plant's network namespace (an rclpy node on Fast DDS, as a user's
+script would be) and prints one JSON object per line on stdout, flushed, for the test to read live:
+
+  {"k": "diag", "name": ..., "level": 0..3, "stamp": ns, "v": {key: value}}   every /diagnostics status
+  {"k": "q", "stamp": ns, "q": [q1, q2]}                                     every /joint_states sample
+  {"k": "tau", "stamp": ns, "tau": [t1, t2], "at": monotonic s}              every fjr/torque_cmd sample
+  {"k": "mode", "mode": ..., "at": monotonic s}                              every fjr/controller/mode
+
+It reads what any user's script on the robot's host reads, with rclpy's default QoS (reliable,
+keep-last) and a deep history so a slow moment loses nothing.
+"""
+import json
+import sys
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+DEEP = QoSProfile(depth=1000)
+LATCHED = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def ns(stamp):
+    return stamp.sec * 10**9 + stamp.nanosec
+
+
+def main():
+    out = sys.stdout
+
+    def emit(obj):
+        out.write(json.dumps(obj, separators=(",", ":")) + "\n")
+        out.flush()
+
+    rclpy.init()
+    node = rclpy.create_node("fjr_fault_observer")
+
+    def diag(m):
+        for s in m.status:
+            emit({"k": "diag", "name": s.name, "level": int.from_bytes(s.level, "little")
+                  if isinstance(s.level, bytes) else int(s.level), "stamp": ns(m.header.stamp),
+                  "v": {kv.key: kv.value for kv in s.values}})
+
+    node.create_subscription(DiagnosticArray, "/diagnostics", diag, DEEP)
+    node.create_subscription(
+        JointState, "/joint_states",
+        lambda m: emit({"k": "q", "stamp": ns(m.header.stamp), "q": list(m.position)}), DEEP)
+    node.create_subscription(
+        JointState, "/fjr/torque_cmd",
+        lambda m: emit({"k": "tau", "stamp": ns(m.header.stamp), "tau": list(m.effort), "at": time.monotonic()}),
+        DEEP)
+    node.create_subscription(
+        String, "/fjr/controller/mode", lambda m: emit({"k": "mode", "mode": m.data, "at": time.monotonic()}),
+        LATCHED)
+    emit({"k": "ready"})
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    try:
+        ex.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
