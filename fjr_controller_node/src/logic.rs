@@ -200,6 +200,11 @@ impl ControllerLogic {
     /// state answered.
     fn arrived(&mut self, stamp: Stamp, now: f64) -> bool {
         self.last_input_at = Some(now);
+        if self.stale {
+            // A stream after a silence may be a restarted plant whose stamps start over (lockstep
+            // and sim time count from 0): there is no order to keep with the old one.
+            return true;
+        }
         match &self.last {
             Some(last) if stamp < last.stamp => {
                 self.counters.out_of_order += 1;
@@ -427,5 +432,24 @@ mod tests {
         twin.restart();
         assert_eq!(a.output, twin.update_after(&m(9.0), 1));
         assert_eq!(l.counters().skipped_states, 3);
+    }
+
+    /// A plant restarted after a silence (lockstep, sim time) stamps from 0 again: once the stream
+    /// was stale, its states are answered, not dropped as out of order.
+    #[test]
+    fn after_a_stale_stream_older_stamps_start_a_new_stream() {
+        let mut l = ControllerLogic::new(&ParamSet::defaults(CONTROLLER_PARAMS)).unwrap();
+        for k in 0..5 {
+            parts(&mut l, 5_000_000 + k * 1_000_000, Vector2::zeros(), 0.0).unwrap();
+        }
+        assert!(
+            parts(&mut l, 0, Vector2::zeros(), 0.001).is_none(),
+            "older: out of order"
+        );
+        assert!(l.check_stale(0.5));
+        let a = parts(&mut l, 0, Vector2::zeros(), 0.6).unwrap();
+        assert!(!a.repeated && !l.is_stale());
+        assert!(parts(&mut l, 1_000_000, Vector2::zeros(), 0.601).is_some());
+        assert_eq!(l.counters().out_of_order, 3, "only before the silence");
     }
 }

@@ -16,9 +16,10 @@ use fjr_msgs::convert::{
 use fjr_msgs::{DynamicJointState, Float64MultiArray, JointState, StringMsg, Time, WrenchStamped};
 use fjr_ros::catalogue;
 use fjr_ros::logging::log_rejected;
-use fjr_ros::names::NodeIdentity;
+use fjr_ros::names::{NameError, NodeIdentity};
 use fjr_ros::realtime::Realtime;
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
+use fjr_ros::sentinel::{Sentinel, Watched};
 use fjr_ros::shell::{NodeDecl, NodeShell};
 use fjr_ros::topics::take_one;
 use fjr_ros::wait::{on_own_thread, ReadyWait};
@@ -98,6 +99,18 @@ impl Inputs {
         }
     }
 
+    /// The inputs, for the sentinel (publishers of another type on them).
+    fn watched(&self, id: &NodeIdentity) -> Result<Vec<Watched>, NameError> {
+        Ok(match self {
+            Inputs::Dynamic(_) => vec![catalogue::DYNAMIC_JOINT_STATES.watched(id)?],
+            Inputs::Separate { .. } => vec![
+                catalogue::JOINT_STATES.watched(id)?,
+                catalogue::MOTOR_STATES.watched(id)?,
+                catalogue::WRENCH.watched(id)?,
+            ],
+        })
+    }
+
     /// Registers each subscription with `wait`, by index.
     fn register(&mut self, wait: &mut ReadyWait) -> std::io::Result<()> {
         match self {
@@ -166,6 +179,7 @@ pub struct ControllerNode {
     last_stamp: Time,
     publish_times: PublishTimes,
     started: Instant,
+    sentinel: Option<Sentinel>,
 }
 
 impl ControllerNode {
@@ -185,9 +199,18 @@ impl ControllerNode {
                 None => None,
             },
         };
+        let inputs = Inputs::new(&mut shell, state_input)?;
+        let sentinel = Sentinel::spawn(ctx, inputs.watched(shell.id())?, shell.log().clone())
+            .map_err(|e| {
+                shell.log().warn(format_args!(
+                    "no sentinel: not watching the inputs for publishers of another type ({e})"
+                ))
+            })
+            .ok();
         Ok(Self {
             out,
-            inputs: Inputs::new(&mut shell, state_input)?,
+            inputs,
+            sentinel,
             shell,
             logic,
             last_stamp: Time::ZERO,
@@ -244,6 +267,12 @@ impl ControllerNode {
             }
             if *stop.borrow() {
                 break Ok(());
+            }
+            if self.sentinel.as_ref().is_some_and(|s| !s.dds_alive()) {
+                break Err(anyhow::anyhow!(
+                    "the DDS event loop of this process has ended (RustDDS stops on EINTR after a \
+                     SIGSTOP/SIGCONT): no state can come in and no command go out; stopping"
+                ));
             }
             let now = self.now();
             self.housekeeping(now, &mut next_diag);

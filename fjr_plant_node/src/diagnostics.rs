@@ -91,17 +91,40 @@ pub struct PlantReport<'a> {
     pub latency: LatencySummary,
     /// Wall time now, for the window's rate \[s\].
     pub now: f64,
+    /// Commands of a second publisher ignored in this window ([`Counters::foreign_commands`]).
+    pub foreign_in_window: u64,
+    /// Publishers of another message type on the command topics (`fjr_ros::sentinel`).
+    pub other_type_publishers: u64,
 }
 
 /// The plant's status: OK while running without rejected commands, ERROR in watchdog, WARN
-/// otherwise (braked, or commands rejected).
+/// otherwise (braked, commands rejected, or a second publisher's commands ignored in the window).
 pub fn status(r: &PlantReport<'_>, hardware_id: String) -> DiagnosticStatus {
     let c = &r.counters;
     let level = match r.phase {
-        Phase::Running if c.rejected_commands == 0 => DiagnosticStatus::OK,
+        Phase::Running
+            if c.rejected_commands == 0
+                && r.foreign_in_window == 0
+                && r.other_type_publishers == 0 =>
+        {
+            DiagnosticStatus::OK
+        }
         Phase::Watchdog => DiagnosticStatus::ERROR,
         _ => DiagnosticStatus::WARN,
     };
+    let mut message = r.phase.as_str().to_string();
+    if r.foreign_in_window > 0 {
+        message += &format!(
+            "; {} torque commands from a second publisher ignored (following the first)",
+            r.foreign_in_window
+        );
+    }
+    if r.other_type_publishers > 0 {
+        message += &format!(
+            "; {} publishers of another type on the command topics",
+            r.other_type_publishers
+        );
+    }
     let mut values = vec![
         KeyValue::new("phase", r.phase.as_str()),
         KeyValue::new("clock_mode", r.timing.as_str()),
@@ -112,6 +135,8 @@ pub fn status(r: &PlantReport<'_>, hardware_id: String) -> DiagnosticStatus {
         KeyValue::new("injected_wrenches", c.wrenches),
         KeyValue::new("rejected_wrenches", c.rejected_wrenches),
         KeyValue::new("watchdog_trips", c.watchdog_trips),
+        KeyValue::new("ignored_commands_other_publisher", c.foreign_commands),
+        KeyValue::new("other_type_publishers", r.other_type_publishers),
     ];
     values.extend(r.publishers.key_values());
     values.extend(latency_values(&r.latency));
@@ -140,7 +165,7 @@ pub fn status(r: &PlantReport<'_>, hardware_id: String) -> DiagnosticStatus {
     DiagnosticStatus {
         level,
         name: format!("{PLANT_NODE}: simulation loop"),
-        message: r.phase.as_str().to_string(),
+        message,
         hardware_id,
         values,
     }
@@ -205,6 +230,8 @@ mod tests {
                 max_us: Some(1234.5),
             },
             now: 11.0,
+            foreign_in_window: 0,
+            other_type_publishers: 0,
         }
     }
 
@@ -266,6 +293,28 @@ mod tests {
         let mut r = report(Timing::Realtime, Phase::Running, &w, &ls);
         r.counters.rejected_commands = 1;
         assert_eq!(status(&r, String::new()).level, DiagnosticStatus::WARN);
+        // A second publisher's commands in the window: WARN, said in the message; the count stays.
+        let mut r = report(Timing::Realtime, Phase::Running, &w, &ls);
+        r.counters.foreign_commands = 40;
+        assert_eq!(status(&r, String::new()).level, DiagnosticStatus::OK);
+        r.foreign_in_window = 12;
+        let s = status(&r, String::new());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(
+            s.message
+                .contains("12 torque commands from a second publisher"),
+            "{}",
+            s.message
+        );
+        assert_eq!(value(&s, "ignored_commands_other_publisher"), "40");
+        let mut r = report(Timing::Realtime, Phase::Running, &w, &ls);
+        r.other_type_publishers = 1;
+        let s = status(&r, String::new());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(s
+            .message
+            .ends_with("; 1 publishers of another type on the command topics"));
+        assert_eq!(value(&s, "other_type_publishers"), "1");
         assert_eq!(
             value(
                 &status(

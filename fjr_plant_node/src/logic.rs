@@ -96,6 +96,9 @@ pub struct Counters {
     pub rejected_wrenches: u64,
     /// Times the watchdog tripped.
     pub watchdog_trips: u64,
+    /// Valid torque commands ignored because they came from another publisher than the one the
+    /// plant follows (a second controller, see [`PlantLogic::command_from`]).
+    pub foreign_commands: u64,
     /// Control periods integrated since release.
     pub steps: u64,
 }
@@ -114,6 +117,24 @@ pub struct PlantLogic {
     command: Option<(Vector2<f64>, f64)>,
     wrench: Option<(Vector2<f64>, f64)>,
     counters: Counters,
+    owner: Option<Writer>,
+    last_foreign: Option<Writer>,
+}
+
+/// A command publisher's identity (its DDS writer GUID).
+pub type Writer = u128;
+
+/// What became of a valid torque command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommandOutcome {
+    /// Stored: applied from now on.
+    Applied,
+    /// Ignored: another publisher's command while the plant follows its first one. `new_writer` is
+    /// true for the first command of a publisher (or when they alternate), for the log.
+    Ignored {
+        /// True when this publisher was not the last one ignored.
+        new_writer: bool,
+    },
 }
 
 /// What one step applied.
@@ -146,6 +167,8 @@ impl PlantLogic {
             command: None,
             wrench: None,
             counters: Counters::default(),
+            owner: None,
+            last_foreign: None,
         }
     }
 
@@ -202,6 +225,32 @@ impl PlantLogic {
             // First command (brake release) or the controller is back after a watchdog trip.
             self.phase = Phase::Running;
         }
+    }
+
+    /// Stores a validated torque command from publisher `writer` received at `now`, under the
+    /// plant's policy for more than one command stream: **keep the first**. The publisher whose
+    /// command releases the plant (the first command, or the first after a watchdog trip) is the one
+    /// it follows; valid commands of any other publisher are ignored and counted
+    /// ([`Counters::foreign_commands`]) while that one keeps commanding. Two controllers answering
+    /// the same states would otherwise interleave their torques period by period. When the followed
+    /// publisher falls silent the watchdog trips, and the next command, from whichever publisher,
+    /// takes over.
+    pub fn command_from(&mut self, tau: Vector2<f64>, now: f64, writer: Writer) -> CommandOutcome {
+        if self.phase == Phase::Running && self.owner.is_some_and(|w| w != writer) {
+            self.counters.foreign_commands += 1;
+            let new_writer = self.last_foreign != Some(writer);
+            self.last_foreign = Some(writer);
+            return CommandOutcome::Ignored { new_writer };
+        }
+        self.owner = Some(writer);
+        self.command(tau, now);
+        CommandOutcome::Applied
+    }
+
+    /// True when `writer` is not the publisher the plant follows while running (its command would
+    /// be ignored by [`command_from`](Self::command_from)).
+    pub fn is_foreign(&self, writer: Writer) -> bool {
+        self.phase == Phase::Running && self.owner.is_some_and(|w| w != writer)
     }
 
     /// Counts a rejected torque command.
@@ -408,5 +457,44 @@ mod tests {
         }
         // Scenario time 0.6 s: event (3, 0) plus injection (0, −1).
         assert_eq!(l.measured_force(0.6), Vector2::new(3.0, -1.0));
+    }
+
+    /// Keep the first: a second publisher's commands are ignored and counted while the first keeps
+    /// commanding; after the first falls silent (watchdog), the next publisher takes over.
+    #[test]
+    fn a_second_publisher_is_ignored_until_the_first_falls_silent() {
+        let mut l = logic();
+        let (a, b) = (1, 2);
+        let hold = l.plant().spring_torque();
+        assert_eq!(l.command_from(hold, 0.0, a), CommandOutcome::Applied);
+        l.step(0.0);
+        let other = Vector2::new(25.0, -25.0);
+        assert_eq!(
+            l.command_from(other, 0.001, b),
+            CommandOutcome::Ignored { new_writer: true }
+        );
+        assert_eq!(
+            l.command_from(other, 0.0015, b),
+            CommandOutcome::Ignored { new_writer: false }
+        );
+        assert!(l.is_foreign(b) && !l.is_foreign(a));
+        assert_eq!(
+            l.step(0.001).tau,
+            hold,
+            "the first publisher's torque is applied"
+        );
+        assert_eq!(l.command_from(hold, 0.002, a), CommandOutcome::Applied);
+        assert_eq!(l.counters().foreign_commands, 2);
+        assert_eq!(l.counters().commands, 2);
+        // The first falls silent: watchdog; then the second takes over.
+        assert_eq!(l.step(0.2).phase, Phase::Watchdog);
+        assert!(!l.is_foreign(b));
+        assert_eq!(l.command_from(other, 0.21, b), CommandOutcome::Applied);
+        assert_eq!(l.step(0.21).tau, other);
+        assert_eq!(
+            l.command_from(hold, 0.211, a),
+            CommandOutcome::Ignored { new_writer: true }
+        );
+        assert_eq!(l.counters().foreign_commands, 3);
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::diagnostics::{self, LoopWindow, PlantReport, Timing};
 use crate::latency::{AnswerTracker, LatencySummary};
-use crate::logic::{Phase, PlantLogic, Settings};
+use crate::logic::{CommandOutcome, Phase, PlantLogic, Settings, Writer};
 use crate::schedule::Lockstep;
 use anyhow::Result;
 use fjr_core::config::{
@@ -22,9 +22,10 @@ use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::realtime::Realtime;
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
+use fjr_ros::sentinel::Sentinel;
 use fjr_ros::shell::{NodeDecl, NodeShell};
 use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
-use fjr_ros::topics::{accept, take_all};
+use fjr_ros::topics::{accept, take_all, writer_of};
 use fjr_ros::wait::on_own_thread;
 use ros2_client::{Context, MessageInfo, ReadResult, Subscription};
 use std::time::Instant;
@@ -79,6 +80,8 @@ pub struct PlantNode {
     timing: Timing,
     diag_period: f64,
     next_diag: f64,
+    foreign_reported: u64,
+    sentinel: Option<Sentinel>,
     window: LoopWindow,
     lockstep: Lockstep,
     answers: AnswerTracker,
@@ -129,9 +132,11 @@ impl PlantNode {
             }
             _ => None,
         };
+        let sentinel = start_sentinel(ctx, &shell)?;
         Ok(Self {
             out,
             clock_follower,
+            sentinel,
             torque_sub: shell.subscription(&catalogue::TORQUE_CMD)?,
             wrench_sub: shell.subscription(&catalogue::WRENCH_CMD)?,
             shell,
@@ -140,6 +145,7 @@ impl PlantNode {
             timing,
             diag_period,
             next_diag: 0.0,
+            foreign_reported: 0,
             window: LoopWindow::default(),
             lockstep: Lockstep::default(),
             answers: AnswerTracker::default(),
@@ -278,18 +284,39 @@ impl PlantNode {
     }
 
     /// One received torque command: timed, then applied from `now`, or rejected and counted.
+    /// Commands of a publisher other than the one the plant follows are ignored and counted
+    /// ([`PlantLogic::command_from`]: keep the first).
     fn command(&mut self, sample: ReadResult<(JointState, MessageInfo)>, now: f64) -> Option<Time> {
+        let writer = sample.as_ref().map_or(0, |(_, info)| writer_of(info));
         match accept(sample, |m| {
             joint_state_effort(m).map(|tau| (tau, m.header.stamp))
         }) {
-            Ok((tau, stamp)) => {
+            Ok((tau, stamp)) => self.command_from(tau, now, writer).then(|| {
                 self.answers.answered(stamp.as_nanos(), self.wall_ns());
-                self.logic.command(tau, now);
-                Some(stamp)
-            }
+                stamp
+            }),
             Err(e) => {
                 reject_command(&mut self.logic, &e);
                 None
+            }
+        }
+    }
+
+    /// A valid command of `writer`: true when applied; false when ignored (logged for each new
+    /// publisher, then every 1000th).
+    fn command_from(&mut self, tau: Vector2<f64>, now: f64, writer: Writer) -> bool {
+        match self.logic.command_from(tau, now, writer) {
+            CommandOutcome::Applied => true,
+            CommandOutcome::Ignored { new_writer } => {
+                let n = self.logic.counters().foreign_commands;
+                if new_writer || n % 1000 == 0 {
+                    self.shell.log().warn(format_args!(
+                        "torque commands from a second publisher ({writer:032x}) on the command \
+                         topic: ignored, following the first (#{n} ignored); is a second \
+                         controller running?"
+                    ));
+                }
+                false
             }
         }
     }
@@ -339,6 +366,18 @@ impl PlantNode {
         }
     }
 
+    /// Ok while the node's DDS threads live; the error to stop with once one has ended
+    /// ([`Sentinel::dds_alive`]).
+    fn dds_alive(&self) -> Result<()> {
+        match &self.sentinel {
+            Some(s) if !s.dds_alive() => Err(anyhow::anyhow!(
+                "the DDS event loop of this process has ended (RustDDS stops on EINTR after a \
+                 SIGSTOP/SIGCONT): no state can go out and no command come in; stopping"
+            )),
+            _ => Ok(()),
+        }
+    }
+
     fn maybe_diagnostics(&mut self, now: f64) {
         if now >= self.next_diag {
             self.publish_diagnostics(now);
@@ -357,12 +396,31 @@ impl PlantNode {
             lockstep: &self.lockstep,
             latency: self.answers.take_window(),
             now,
+            foreign_in_window: self.logic.counters().foreign_commands - self.foreign_reported,
+            other_type_publishers: self.sentinel.as_ref().map_or(0, Sentinel::present),
         };
+        self.foreign_reported = self.logic.counters().foreign_commands;
         let status = diagnostics::status(&report, self.shell.log().name().to_string());
         let sim_time = (self.timing != Timing::Realtime).then(|| self.stamp());
         self.shell.publish_diagnostics(sim_time, status);
         self.window = LoopWindow::starting(now);
     }
+}
+
+/// Watches the command topics for publishers of another type (logged, counted on /diagnostics);
+/// without the guard's thread the node runs on, saying so.
+fn start_sentinel(ctx: &Context, shell: &NodeShell) -> Result<Option<Sentinel>> {
+    let watched = vec![
+        catalogue::TORQUE_CMD.watched(shell.id())?,
+        catalogue::WRENCH_CMD.watched(shell.id())?,
+    ];
+    Ok(Sentinel::spawn(ctx, watched, shell.log().clone())
+        .map_err(|e| {
+            shell.log().warn(format_args!(
+                "not watching the command topics for publishers of another type ({e})"
+            ))
+        })
+        .ok())
 }
 
 fn reject_command(logic: &mut PlantLogic, e: &dyn std::fmt::Display) {

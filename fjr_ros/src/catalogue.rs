@@ -35,7 +35,7 @@ use serde::{de::DeserializeOwned, Serialize};
 
 use crate::{
     context::{clock_publisher_qos, clock_qos, control_qos, latched_qos, state_qos},
-    names::NodeIdentity,
+    names::{NameError, NodeIdentity},
     resilient::ResilientPublisher,
     topics::{self, TopicError},
 };
@@ -315,6 +315,11 @@ impl<M: FjrMessage> Topic<M> {
         name: &str,
     ) -> Result<ResilientPublisher<M>, TopicError> {
         ResilientPublisher::new(node, id, name, &self.offered_qos())
+    }
+
+    /// This input as resolved for `id`, for a [`Sentinel`](crate::sentinel::Sentinel).
+    pub fn watched(&self, id: &NodeIdentity) -> Result<crate::sentinel::Watched, NameError> {
+        Ok(crate::sentinel::Watched::of::<M>(&id.resolve(self.name)?))
     }
 
     /// A subscription as resolved for `id`, with [`TopicInfo::subscription_qos`].

@@ -49,6 +49,8 @@ where
         return ExitCode::from(2);
     }
     crate::logging::init(&args.log_levels);
+    // One participant for the life of this process: a RustDDS thread that ends is a dead node.
+    crate::sentinel::watch_dds_threads();
     let id = match NodeIdentity::from_args(&args, default_name, "/") {
         Ok(id) => id,
         Err(e) => {

@@ -54,6 +54,7 @@ pub mod params_bridge;
 pub mod realtime;
 pub mod resilient;
 pub mod ros_args;
+pub mod sentinel;
 pub mod shell;
 pub mod sim_clock;
 pub mod topics;

@@ -106,6 +106,14 @@ pub fn subscription<T: RosMessage + DeserializeOwned + 'static>(
     subscription_abs(node, &abs, qos)
 }
 
+/// The publisher of a received sample: its DDS writer GUID (the first 16 bytes of the ROS gid).
+pub fn writer_of(info: &ros2_client::MessageInfo) -> u128 {
+    let gid = info.publisher_gid();
+    let mut b = [0u8; 16];
+    b.copy_from_slice(&gid.as_bytes()[..16]);
+    u128::from_be_bytes(b)
+}
+
 /// One received sample, converted and validated by `convert`, or why it was refused (an unreadable
 /// sample counts as refused too).
 pub fn accept<M, T, E: std::fmt::Display>(

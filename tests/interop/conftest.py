@@ -83,6 +83,7 @@ class Proc:
         self.popen = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL, stdout=self._out, stderr=self._err,
                                       cwd=REPO)
         self.returncode = None
+        self.killed = False
 
     def stdout(self):
         return self.out_path.read_text(errors="replace")
@@ -92,6 +93,12 @@ class Proc:
 
     def alive(self):
         return self.popen.poll() is None
+
+    def signal(self, sig):
+        """Sends `sig`; a process the test kills (SIGKILL) is not expected to stop cleanly."""
+        if sig == signal.SIGKILL:
+            self.killed = True
+        self.popen.send_signal(sig)
 
     def stop(self, timeout=10.0):
         if self.popen.poll() is None:
@@ -160,7 +167,7 @@ def launch(ros_env, tmp_path, request):
     bad = []
     for p in reversed(procs):
         rc = p.stop()
-        if rc not in (0,) and PYTHON not in p.argv:
+        if rc not in (0,) and PYTHON not in p.argv and not p.killed:
             bad.append((p, rc))
     failed = getattr(request.node, "rep_call", None) is not None and request.node.rep_call.failed
     if failed or bad:

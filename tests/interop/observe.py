@@ -3,9 +3,12 @@
 Runs as its own process inside the plant's network namespace (an rclpy node on Fast DDS, as a user's
 script would be) and prints one JSON object per line on stdout, flushed, for the test to read live:
 
-  {"k": "diag", "name": ..., "level": 0..3, "stamp": ns, "v": {key: value}}   every /diagnostics status
+  {"k": "diag", "name": ..., "level": 0..3, "msg": ..., "stamp": ns, "v": {key: value}}
+                                                                             every /diagnostics status
   {"k": "q", "stamp": ns, "q": [q1, q2]}                                     every /joint_states sample
   {"k": "tau", "stamp": ns, "tau": [t1, t2], "at": monotonic s}              every fjr/torque_cmd sample
+  {"k": "applied", "stamp": ns, "tau": [t1, t2]}                            every motor_states sample (the
+                                                                             torque the plant applied)
   {"k": "mode", "mode": ..., "at": monotonic s}                              every fjr/controller/mode
 
 It reads what any user's script on the robot's host reads, with rclpy's default QoS (reliable,
@@ -43,13 +46,16 @@ def main():
     def diag(m):
         for s in m.status:
             emit({"k": "diag", "name": s.name, "level": int.from_bytes(s.level, "little")
-                  if isinstance(s.level, bytes) else int(s.level), "stamp": ns(m.header.stamp),
-                  "v": {kv.key: kv.value for kv in s.values}})
+                  if isinstance(s.level, bytes) else int(s.level), "msg": s.message,
+                  "stamp": ns(m.header.stamp), "v": {kv.key: kv.value for kv in s.values}})
 
     node.create_subscription(DiagnosticArray, "/diagnostics", diag, DEEP)
     node.create_subscription(
         JointState, "/joint_states",
         lambda m: emit({"k": "q", "stamp": ns(m.header.stamp), "q": list(m.position)}), DEEP)
+    node.create_subscription(
+        JointState, "/motor_states",
+        lambda m: emit({"k": "applied", "stamp": ns(m.header.stamp), "tau": list(m.effort)}), DEEP)
     node.create_subscription(
         JointState, "/fjr/torque_cmd",
         lambda m: emit({"k": "tau", "stamp": ns(m.header.stamp), "tau": list(m.effort), "at": time.monotonic()}),

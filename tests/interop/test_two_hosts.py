@@ -7,14 +7,13 @@ runs fjr_controller_node. Faults: nftables loss on the veth (twohosts.py), signa
 Every namespace, veth and nftables table is gone when the test ends, pass or fail (checked).
 """
 import json
-import math
-import os
+import re
 import signal
 import time
 
 import pytest
 
-from conftest import PAPER, Q_D, REPO
+from conftest import PAPER, Q_D, REGULATION, REPO
 from twohosts import TwoHosts
 
 OBSERVER = REPO / "tests" / "interop" / "observe.py"
@@ -36,8 +35,9 @@ class Watch:
         self._buf = ""
         self.q = []  # (stamp ns, q1, q2)
         self.tau = []  # (stamp ns, tau1, tau2, monotonic s)
+        self.applied = []  # (stamp ns, tau1, tau2): motor_states effort
         self.modes = []  # (mode, monotonic s)
-        self.plant = []  # (monotonic s at reading, stamp ns, values)
+        self.plant = []  # (monotonic s at reading, stamp ns, values, level, message)
         self.ctrl = []
         self.ready = False
 
@@ -52,12 +52,14 @@ class Watch:
                 self.q.append((e["stamp"], *e["q"]))
             elif k == "tau":
                 self.tau.append((e["stamp"], *e["tau"], e["at"]))
+            elif k == "applied":
+                self.applied.append((e["stamp"], *e["tau"]))
             elif k == "mode":
                 self.modes.append((e["mode"], e["at"]))
             elif k == "diag" and e["name"] == PLANT:
-                self.plant.append((now, e["stamp"], e["v"]))
+                self.plant.append((now, e["stamp"], e["v"], e["level"], e["msg"]))
             elif k == "diag" and e["name"] == CONTROLLER:
-                self.ctrl.append((now, e["stamp"], e["v"]))
+                self.ctrl.append((now, e["stamp"], e["v"], e["level"], e["msg"]))
             elif k == "ready":
                 self.ready = True
 
@@ -84,18 +86,19 @@ class Watch:
         self.wait(lambda: self.t() >= t, timeout, what or f"scenario time {t} s")
 
     def plant_sum(self, key, since=0):
-        return sum(int(v[key]) for _, _, v in self.plant[since:])
+        return sum(int(x[2][key]) for x in self.plant[since:])
 
     def plant_last(self, key):
         return self.plant[-1][2][key]
 
-    def scenario_q(self):
+    def scenario_q(self, since_ns=0):
         """[(scenario t, q1, q2)]: stamps mapped to scenario time through the statuses (each carries
-        the wall stamp and scenario time of one moment; the nearest earlier status is used)."""
-        anchors = sorted((s, float(v["scenario_time_s"])) for _, s, v in self.plant
-                         if v["phase"] != "braked, waiting for the first torque command")
+        the wall stamp and scenario time of one moment; the nearest earlier status is used). Only
+        samples and statuses stamped from `since_ns` on (a restarted plant)."""
+        anchors = sorted((s, float(v["scenario_time_s"])) for _, s, v, *_ in self.plant
+                         if s >= since_ns and v["phase"] != "braked, waiting for the first torque command")
         out, j = [], 0
-        for stamp, q1, q2 in self.q:
+        for stamp, q1, q2 in (x for x in self.q if x[0] >= since_ns):
             while j + 1 < len(anchors) and anchors[j + 1][0] <= stamp:
                 j += 1
             if anchors and anchors[j][0] <= stamp + 200_000_000:
@@ -128,13 +131,13 @@ def net():
     assert n.robot.holder.poll() is not None and n.control.holder.poll() is not None
 
 
-def start_pair(launch, net, plant_params=None, ctrl_params=None):
-    plant = launch("plant", name="plant", params_files=(PAPER,), params={**FAST_DIAG, **(plant_params or {})},
+def start_pair(launch, net, plant_params=None, ctrl_params=None, files=(PAPER,)):
+    plant = launch("plant", name="plant", params_files=files, params={**FAST_DIAG, **(plant_params or {})},
                    prefix=net.robot.enter)
     obs = launch.script("observer", OBSERVER, prefix=net.robot.enter)
     w = Watch(obs, [plant, obs])
     w.wait(lambda: w.ready and w.plant, 30, "the bystander hearing the plant's status")
-    ctrl = launch("controller", name="controller", params_files=(PAPER,),
+    ctrl = launch("controller", name="controller", params_files=files,
                   params={**FAST_DIAG, **(ctrl_params or {})}, prefix=net.control.enter)
     w.procs.append(ctrl)
     return plant, ctrl, w
@@ -177,3 +180,265 @@ def test_paper_scenario_across_two_hosts_under_random_loss(launch, net, loss):
     if loss:
         # The loss shows on /diagnostics: periods whose answer did not come.
         assert missed > 0
+
+
+# --- faults during regulation (config/scenarios/regulation.yaml: no force events) ---------------
+
+LOG_LINE = re.compile(r"^\[(\w+)\] \[(\d+)\.(\d+)\] \[[^\]]*\]: (.*)$")
+WARN = 1
+TIMEOUT = 0.1  # watchdog.timeout and state_timeout of config/paper.yaml
+TORQUE_LIMIT = 30.0  # torque_limit.max of config/paper.yaml [N m]
+REG = (PAPER, REGULATION)
+
+
+def log_time(proc, text, after):
+    """Wall time (s) of the process's first log line containing `text` at or after `after`; None."""
+    for line in proc.stderr().splitlines():
+        m = LOG_LINE.match(line)
+        if m and text in m.group(4):
+            t = int(m.group(2)) + int(m.group(3)) * 1e-9
+            if t >= after:
+                return t
+    return None
+
+
+def wait_log(w, proc, text, after, timeout):
+    w.wait(lambda: log_time(proc, text, after) is not None, timeout, f"{proc.name} logging '{text}'")
+    return log_time(proc, text, after)
+
+
+def err(q1, q2):
+    return max(abs(q1 - Q_D[0]), abs(q2 - Q_D[1]))
+
+
+def max_err(w, t_from, t_to):
+    """Largest |q - q_d| (per joint, rad) of the samples stamped in [t_from, t_to] (wall s)."""
+    e = [err(a, b) for s, a, b in w.q if t_from <= s * 1e-9 <= t_to]
+    assert e, f"no joint_states between {t_from} and {t_to}"
+    return max(e)
+
+
+def resume_step(w, at):
+    """The largest change of the applied torque between consecutive periods within 0.5 s after `at`
+    (wall s), and the largest |applied torque| there."""
+    a = [x for x in w.applied if at - 0.01 <= x[0] * 1e-9 <= at + 0.5]
+    assert len(a) > 10, "no motor_states around the resumption"
+    step = max(max(abs(p[1] - q[1]), abs(p[2] - q[2])) for p, q in zip(a, a[1:]))
+    peak = max(max(abs(x[1]), abs(x[2])) for x in a)
+    return step, peak
+
+
+def wait_settled(w, what):
+    """Runs until the arm is at q_d: 0.5 s of joint_states inside the 2 % band."""
+    def ok():
+        recent = [x for x in w.q if x[0] >= w.q[-1][0] - 500_000_000] if w.q else []
+        return len(recent) > 300 and all(in_band(a, b) for _, a, b in recent)
+    w.wait(ok, 30, what)
+
+
+def wait_trips(w, n, after):
+    """Waits for a plant status stamped after `after` (wall s) that counts `n` watchdog trips, and
+    returns it (the statuses come at 10 Hz: one read just after an event may predate it)."""
+    w.wait(lambda: w.plant and w.plant[-1][1] * 1e-9 > after and int(w.plant_last("watchdog_trips")) >= n, 10,
+           f"a plant status counting {n} watchdog trips")
+    return int(w.plant_last("watchdog_trips"))
+
+
+def report(name, **figures):
+    print(f"\n[fault] {name}: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
+                                        for k, v in figures.items()))
+
+
+def test_two_s_partition_trips_the_watchdog_and_both_resume(launch, net):
+    plant, ctrl, w = start_pair(launch, net, files=REG)
+    wait_settled(w, "the arm settled at q_d before the partition")
+    t0 = time.time()
+    net.set_loss(100)
+    tripped = wait_log(w, plant, "watchdog: controller silent", t0, 5)
+    stale = wait_log(w, ctrl, "stopped commanding until states resume", t0, 5)
+    w.wait(lambda: time.time() >= t0 + 2.0, 5, "the 2 s partition")
+    t1 = time.time()
+    net.set_loss(0)
+    resumed = wait_log(w, plant, "running", t1, 10)
+    ctrl_resumed = wait_log(w, ctrl, "states resumed", t1, 10)
+    wait_settled(w, "the arm back at q_d after the partition")
+    trips = wait_trips(w, 1, resumed)
+    bound = max_err(w, t0, t1)
+    step, peak = resume_step(w, resumed)
+    report("partition 2 s", plant_detect_s=tripped - t0, controller_detect_s=stale - t0,
+           plant_resume_s=resumed - t1, controller_resume_s=ctrl_resumed - t1, max_err_rad=bound,
+           resume_torque_step_Nm=step, trips=trips)
+    assert trips == 1
+    # Detected by the plant within its command timeout of the last command before the partition
+    # (that command left at most a period or two before t0), not before.
+    assert TIMEOUT - 0.005 <= tripped - t0 <= TIMEOUT + 0.1
+    assert TIMEOUT - 0.005 <= stale - t0 <= TIMEOUT + 0.1
+    assert bound < 0.05, "braked, the arm stays where it was"
+    assert step <= TORQUE_LIMIT and peak <= TORQUE_LIMIT
+
+
+def test_controller_sigkill_then_a_new_controller_takes_over(launch, net):
+    plant, ctrl, w = start_pair(launch, net, files=REG)
+    wait_settled(w, "the arm settled at q_d")
+    t0 = time.time()
+    ctrl.signal(signal.SIGKILL)
+    w.procs.remove(ctrl)
+    tripped = wait_log(w, plant, "watchdog: controller silent", t0, 5)
+    w.wait(lambda: time.time() >= t0 + 1.0, 5, "a second without a controller")
+    t1 = time.time()
+    ctrl2 = launch("controller", name="controller2", params_files=REG, params=FAST_DIAG, prefix=net.control.enter)
+    w.procs.append(ctrl2)
+    resumed = wait_log(w, plant, "running", t1, 30)
+    wait_settled(w, "the arm back at q_d under the new controller")
+    step, peak = resume_step(w, resumed)
+    bound = max_err(w, t0, resumed)
+    report("controller SIGKILL", plant_detect_s=tripped - t0, new_controller_to_running_s=resumed - t1,
+           max_err_rad=bound, resume_torque_step_Nm=step)
+    assert wait_trips(w, 1, resumed) == 1
+    assert TIMEOUT - 0.005 <= tripped - t0 <= TIMEOUT + 0.1
+    assert bound < 0.05
+    assert step <= TORQUE_LIMIT and peak <= TORQUE_LIMIT
+
+
+def test_plant_sigkill_then_a_restarted_plant_is_picked_up(launch, net):
+    plant, ctrl, w = start_pair(launch, net, files=REG)
+    wait_settled(w, "the arm settled at q_d")
+    t0 = time.time()
+    plant.signal(signal.SIGKILL)
+    w.procs.remove(plant)
+    stale = wait_log(w, ctrl, "stopped commanding until states resume", t0, 5)
+    w.wait(lambda: time.time() >= t0 + 1.0, 5, "a second without a plant")
+    # Stopped commanding: no command leaves the controller after it detected the silence.
+    late = [x for x in w.tau if x[0] * 1e-9 > stale]
+    assert not late, f"{len(late)} commands after the controller saw the states stop"
+    t1 = time.time()
+    plant2 = launch("plant", name="plant2", params_files=REG, params=FAST_DIAG, prefix=net.robot.enter)
+    w.procs.append(plant2)
+    resumed = wait_log(w, ctrl, "states resumed: commanding again (observer restarted)", t1, 30)
+    running = wait_log(w, plant2, "running", t1, 30)
+    since = int(t1 * 1e9)
+    # The new plant starts braked from q(0) = (0, 0) at scenario time 0 and is regulated to q_d.
+    w.wait(lambda: w.t() >= 5.0 and w.plant[-1][1] >= since, 30, "the new plant's scenario time 5 s")
+    q = w.scenario_q(since)
+    settled = settled_from(q, 0.0, 5.0)
+    report("plant SIGKILL", controller_detect_s=stale - t0, restarted_plant_to_answered_s=resumed - t1,
+           restarted_plant_running_s=running - t1, settled_s=settled if settled is not None else -1.0)
+    assert TIMEOUT - 0.005 <= stale - t0 <= TIMEOUT + 0.1
+    assert w.plant_last("watchdog_trips") == "0"
+    # Offline (a fresh controller) regulation settles at 2.75 s; this controller keeps its adaptive
+    # estimates from the first plant.
+    assert settled is not None and settled <= 4.5, settled
+
+
+@pytest.mark.parametrize("who", ["controller", "plant"])
+def test_sigstop_for_one_s_is_a_missing_peer_then_recovered(launch, net, who):
+    plant, ctrl, w = start_pair(launch, net, files=REG)
+    wait_settled(w, "the arm settled at q_d")
+    target = ctrl if who == "controller" else plant
+    t0 = time.time()
+    target.signal(signal.SIGSTOP)
+    w.wait(lambda: time.time() >= t0 + 1.0, 5, "a second stopped")
+    t1 = time.time()
+    target.signal(signal.SIGCONT)
+    if who == "controller":
+        detected = wait_log(w, plant, "watchdog: controller silent", t0, 5)
+    else:
+        detected = wait_log(w, ctrl, "stopped commanding until states resume", t0, 5)
+    # Either the stopped process carries on, or its DDS threads ended on the EINTR that follows
+    # SIGCONT (RustDDS, see fjr_ros::sentinel) and it stops with an error; then we are the
+    # supervisor that starts it again (`ros2 launch` respawn).
+    w.procs.remove(target)
+    w.wait(lambda: not target.alive() or log_time(plant, "running", max(t1, detected)) is not None, 15,
+           f"the plant running again or the {who} stopping")
+    restarted = not target.alive()
+    if restarted:
+        target.killed = True  # its non-zero exit is the documented reaction
+        assert target.popen.returncode == 1, target.popen.returncode
+        assert "DDS event loop of this process has ended" in target.stderr()
+        t2 = time.time()
+        if who == "controller":
+            again = launch("controller", name="controller2", params_files=REG, params=FAST_DIAG,
+                           prefix=net.control.enter)
+        else:
+            again = launch("plant", name="plant2", params_files=REG, params=FAST_DIAG, prefix=net.robot.enter)
+            plant = again
+        w.procs.append(again)
+        resumed = wait_log(w, plant, "running", t2, 30)
+    else:
+        w.procs.append(target)
+        resumed = log_time(plant, "running", max(t1, detected))
+    wait_settled(w, "the arm back at q_d")
+    trips = wait_trips(w, 0 if (restarted and who == "plant") else 1, resumed)
+    report(f"{who} SIGSTOP 1 s", detect_s=detected - t0, resumed_after_cont_s=resumed - t1, trips=trips,
+           stopped_on_dead_dds=restarted)
+    assert TIMEOUT - 0.005 <= detected - t0 <= TIMEOUT + 0.1
+    if not (restarted and who == "plant"):
+        # The same plant: its watchdog saw the silence (a stopped plant sees it when it wakes).
+        assert trips == 1
+        assert max_err(w, t0, resumed) < 0.05
+
+
+def test_a_second_controller_is_ignored_and_reported(launch, net):
+    plant, ctrl, w = start_pair(launch, net, files=REG)
+    wait_settled(w, "the arm settled at q_d")
+    t0 = time.time()
+    ctrl2 = launch("controller", name="controller2", params_files=REG, params=FAST_DIAG, prefix=net.control.enter)
+    w.procs.append(ctrl2)
+    logged = wait_log(w, plant, "torque commands from a second publisher", t0, 30)
+    n = len(w.plant)
+    w.wait(lambda: any(int(x[2]["ignored_commands_other_publisher"]) > 0 and x[3] == WARN
+                       and "from a second publisher ignored" in x[4] for x in w.plant[n:]), 10,
+           "/diagnostics warning of the second controller's commands")
+    w.wait(lambda: time.time() >= logged + 2.0, 5, "two seconds of both controllers")
+    ignored = int(w.plant_last("ignored_commands_other_publisher"))
+    assert int(w.plant_last("watchdog_trips")) == 0
+    both = max_err(w, logged, logged + 2.0)
+    assert both < 0.05, "the first controller keeps the arm at q_d"
+    # The followed controller goes: the watchdog trips and the second one takes over.
+    t1 = time.time()
+    ctrl.signal(signal.SIGKILL)
+    w.procs.remove(ctrl)
+    tripped = wait_log(w, plant, "watchdog: controller silent", t1, 5)
+    resumed = wait_log(w, plant, "running", tripped, 5)
+    wait_settled(w, "the arm at q_d under the second controller")
+    report("second controller", detected_s=logged - t0, ignored_in_2s=ignored, max_err_with_both_rad=both,
+           takeover_after_trip_s=resumed - tripped)
+    assert ignored > 1000, "the second controller answered states for two seconds"
+    assert wait_trips(w, 1, resumed) == 1
+
+
+INTRUDER = """
+import sys, time, rclpy
+from std_msgs.msg import Float64MultiArray, String
+rclpy.init()
+n = rclpy.create_node("fjr_wrong_type_intruder")
+a = n.create_publisher(String, "/fjr/torque_cmd", 10)
+b = n.create_publisher(Float64MultiArray, "/fjr/wrench_cmd", 10)
+print("publishing", flush=True)
+while True:
+    a.publish(String(data="not a torque"))
+    b.publish(Float64MultiArray(data=[1e300, float("nan"), 3.0]))
+    time.sleep(0.01)
+"""
+
+
+def test_publishers_of_another_type_on_the_command_topics_are_reported(launch, net, tmp_path):
+    plant, ctrl, w = start_pair(launch, net, files=REG)
+    wait_settled(w, "the arm settled at q_d")
+    script = tmp_path / "intruder.py"
+    script.write_text(INTRUDER)
+    t0 = time.time()
+    intruder = launch.script("intruder", script, prefix=net.robot.enter)
+    logged = wait_log(w, plant, "a publisher of another type", t0, 30)
+    w.wait(lambda: w.plant_last("other_type_publishers") == "2" and w.plant[-1][3] == WARN
+           and "2 publishers of another type" in w.plant[-1][4], 10,
+           "/diagnostics warning of both wrong-type publishers")
+    w.wait(lambda: time.time() >= logged + 1.0, 5, "a second of wrong-type samples")
+    assert plant.alive() and ctrl.alive()
+    assert max_err(w, logged, logged + 1.0) <= min(BAND), "nothing of theirs reaches the plant"
+    assert w.plant_last("rejected_torque_commands") == "0" and w.plant_last("rejected_wrenches") == "0"
+    assert int(w.plant_last("watchdog_trips")) == 0
+    intruder.stop()
+    w.wait(lambda: w.plant_last("other_type_publishers") == "0", 30, "the count back to 0 once they are gone")
+    assert "other_type_publishers" in w.plant[-1][2]
+    report("wrong-type publishers", reported_after_s=logged - t0)

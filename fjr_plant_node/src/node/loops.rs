@@ -11,7 +11,7 @@ use fjr_core::nalgebra::Vector2;
 use fjr_msgs::convert::joint_state_effort;
 use fjr_msgs::{JointState, Time};
 use fjr_ros::realtime::Realtime;
-use fjr_ros::topics::accept;
+use fjr_ros::topics::{accept, writer_of};
 use fjr_ros::wait::ReadyWait;
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
@@ -52,6 +52,7 @@ impl PlantNode {
         let mut due = start + deadlines.advance();
         self.arm(&mut wait, due);
         self.publish_state(self.stamp(), 0.0, &Vector2::zeros());
+        let mut ended = Ok(());
         while !*stop.borrow() && max_time.map_or(true, |m| self.logic.t() < m) {
             let waited = match wait.as_mut() {
                 Some(w) => w.until(due, |_| {
@@ -80,11 +81,15 @@ impl PlantNode {
             self.arm(&mut wait, due);
             self.publish_state(self.stamp(), now, &tau);
             self.maybe_diagnostics(now);
+            if let Err(e) = self.dds_alive() {
+                ended = Err(e);
+                break;
+            }
         }
         if let Some(w) = wait {
             w.release(&mut self.torque_sub);
         }
-        Ok(self.summary())
+        ended.map(|()| self.summary())
     }
 
     /// Sets the wait's timer to `due`; on failure the loop goes on without the wait.
@@ -111,6 +116,7 @@ impl PlantNode {
             self.lockstep.sent(stamp.as_nanos(), self.wall());
             self.publish_state(stamp, self.logic.t(), &tau);
             if !self.await_answer(stamp, &tau, stop, None).await {
+                self.dds_alive()?;
                 return Ok(self.summary()); // stopped
             }
             tau = self.logic.step(self.logic.t()).tau;
@@ -147,7 +153,7 @@ impl PlantNode {
     ) -> bool {
         let apply = deadline.is_none();
         let until = tokio::time::Instant::now() + deadline.unwrap_or(Duration::from_secs(1 << 30));
-        while !*stop.borrow() {
+        while !*stop.borrow() && self.dds_alive().is_ok() {
             self.maybe_diagnostics(self.wall());
             let got = tokio::select! {
                 r = self.torque_sub.async_take() => Some(r),
@@ -156,8 +162,19 @@ impl PlantNode {
                 _ = stop.changed() => continue,
             };
             let now = self.wall();
+            let writer = match &got {
+                Some(Ok((_, info))) => writer_of(info),
+                _ => 0,
+            };
             let effort = |m: &JointState| joint_state_effort(m).map(|t| (t, m.header.stamp));
             let got = got.map(|r| accept(r, effort));
+            if let Some(Ok((t, _))) = &got {
+                if self.logic.is_foreign(writer) {
+                    // A second publisher's answer is no answer (keep the first).
+                    self.command_from(*t, self.logic.t(), writer);
+                    continue;
+                }
+            }
             if let Some(Ok((_, s))) = &got {
                 self.answers.answered(s.as_nanos(), self.wall_ns());
             }
@@ -165,7 +182,7 @@ impl PlantNode {
                 Some(Ok((t, s))) if self.lockstep.answered(s.as_nanos(), now) => {
                     if apply {
                         self.drain_inputs(self.logic.t());
-                        self.logic.command(t, self.logic.t());
+                        self.command_from(t, self.logic.t(), writer);
                     }
                     return true;
                 }
@@ -240,6 +257,7 @@ impl PlantNode {
                 }
             }
             self.maybe_diagnostics(self.wall());
+            self.dds_alive()?;
         }
         Ok(self.summary())
     }
