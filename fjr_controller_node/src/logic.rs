@@ -31,6 +31,13 @@ struct Partial {
     wrench: Option<Vector2<f64>>,
 }
 
+/// The longest gap in the stamps the controller integrates over in one step (periods). Random
+/// loss leaves short gaps (at 30 % loss, 5 states in a row go missing once in 400). A longer gap is
+/// more likely a stalled process than lost samples: a simulated plant starved of CPU stamps its
+/// next state with the wall clock although it simulated one period, and one forward-Euler step over
+/// tens of periods would kick the observer. Such gaps are integrated as this many periods.
+pub const MAX_CARRIED_PERIODS: u32 = 5;
+
 /// How many incomplete stamps are kept while waiting for their other parts.
 const PENDING: usize = 32;
 
@@ -231,14 +238,13 @@ impl ControllerLogic {
             // adaptive estimates.
             self.ctrl.restart();
         }
-        let periods = match self.last {
+        let gap = match self.last {
             Some(l) if !restarted => self.periods_since(l.stamp, stamp),
             _ => 1,
         };
-        if periods > 1 {
-            self.counters.skipped_states += u64::from(periods - 1);
-        }
-        let output = self.ctrl.update_after(&m, periods);
+        self.counters.skipped_states += gap - 1;
+        let carried = gap.min(u64::from(MAX_CARRIED_PERIODS)) as u32;
+        let output = self.ctrl.update_after(&m, carried);
         self.counters.answered += 1;
         if output.terms.saturated.iter().any(|&s| s) {
             self.counters.saturated += 1;
@@ -257,14 +263,12 @@ impl ControllerLogic {
     }
 
     /// Control periods from the state stamped `from` to the one stamped `to` (the plant's stamps),
-    /// rounded, at least 1 and at most one state timeout's worth: a state lost on the way (best
-    /// effort) leaves a gap of 2, and the controller integrates over it
+    /// rounded, at least 1: a state lost on the way (best effort) leaves a gap of 2, and the
+    /// controller integrates over it, up to [`MAX_CARRIED_PERIODS`]
     /// ([`Controller::update_after`](fjr_core::controller::Controller::update_after)).
-    fn periods_since(&self, from: Stamp, to: Stamp) -> u32 {
+    fn periods_since(&self, from: Stamp, to: Stamp) -> u64 {
         let dt = self.settings.controller.dt;
-        let max = (self.settings.state_timeout / dt).ceil().max(1.0);
-        let n = ((to - from) as f64 * 1e-9 / dt).round();
-        n.clamp(1.0, max) as u32
+        ((to - from) as f64 * 1e-9 / dt).round().max(1.0) as u64
     }
 
     /// Checks for a stale state stream at `now`; returns true when it just became stale.
@@ -416,6 +420,8 @@ mod tests {
             (4 * ms, 3),
             (5 * ms + 300_000, 1),
             (7 * ms, 2),
+            // A 50-period gap (a stalled plant, more likely than 49 lost states) is carried as 5.
+            (57 * ms, MAX_CARRIED_PERIODS),
         ] {
             let a = l.measurement(stamp, m(stamp as f64 / 1e6), 0.0).unwrap();
             assert_eq!(
@@ -424,14 +430,14 @@ mod tests {
                 "stamp {stamp}"
             );
         }
-        assert_eq!(l.counters().skipped_states, 3);
-        assert_eq!(l.counters().answered, 5);
+        assert_eq!(l.counters().skipped_states, 3 + 49);
+        assert_eq!(l.counters().answered, 6);
         // After a stale stream the controller restarts: no integration over the silence.
         assert!(l.check_stale(1.0));
         let a = l.measurement(900 * ms, m(9.0), 1.0).unwrap();
         twin.restart();
         assert_eq!(a.output, twin.update_after(&m(9.0), 1));
-        assert_eq!(l.counters().skipped_states, 3);
+        assert_eq!(l.counters().skipped_states, 3 + 49);
     }
 
     /// A plant restarted after a silence (lockstep, sim time) stamps from 0 again: once the stream

@@ -121,7 +121,7 @@ pub struct PlantLogic {
     last_foreign: Option<Writer>,
 }
 
-/// A command publisher's identity (its DDS writer GUID).
+/// A command publisher's identity (its DDS participant: the GUID prefix of its writer).
 pub type Writer = u128;
 
 /// What became of a valid torque command.
@@ -245,6 +245,13 @@ impl PlantLogic {
         self.owner = Some(writer);
         self.command(tau, now);
         CommandOutcome::Applied
+    }
+
+    /// Stops following the current publisher: the next command, from whichever publisher, takes
+    /// over. For lockstep, where time, and so the watchdog, stands still while the followed
+    /// publisher is silent.
+    pub fn forget_publisher(&mut self) {
+        self.owner = None;
     }
 
     /// True when `writer` is not the publisher the plant follows while running (its command would

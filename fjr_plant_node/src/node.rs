@@ -25,7 +25,7 @@ use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::sentinel::Sentinel;
 use fjr_ros::shell::{NodeDecl, NodeShell};
 use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
-use fjr_ros::topics::{accept, take_all, writer_of};
+use fjr_ros::topics::{accept, publisher_of, take_all};
 use fjr_ros::wait::on_own_thread;
 use ros2_client::{Context, MessageInfo, ReadResult, Subscription};
 use std::time::Instant;
@@ -287,7 +287,7 @@ impl PlantNode {
     /// Commands of a publisher other than the one the plant follows are ignored and counted
     /// ([`PlantLogic::command_from`]: keep the first).
     fn command(&mut self, sample: ReadResult<(JointState, MessageInfo)>, now: f64) -> Option<Time> {
-        let writer = sample.as_ref().map_or(0, |(_, info)| writer_of(info));
+        let writer = sample.as_ref().map_or(0, |(_, info)| publisher_of(info));
         match accept(sample, |m| {
             joint_state_effort(m).map(|tau| (tau, m.header.stamp))
         }) {

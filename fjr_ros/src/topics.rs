@@ -106,11 +106,13 @@ pub fn subscription<T: RosMessage + DeserializeOwned + 'static>(
     subscription_abs(node, &abs, qos)
 }
 
-/// The publisher of a received sample: its DDS writer GUID (the first 16 bytes of the ROS gid).
-pub fn writer_of(info: &ros2_client::MessageInfo) -> u128 {
+/// Who published a received sample: its writer's DDS participant, the GUID prefix (the first 12
+/// bytes of the ROS gid). A node that replaces its writer (`ResilientPublisher`, after a stuck
+/// reader) stays the same publisher; another process is another one.
+pub fn publisher_of(info: &ros2_client::MessageInfo) -> u128 {
     let gid = info.publisher_gid();
     let mut b = [0u8; 16];
-    b.copy_from_slice(&gid.as_bytes()[..16]);
+    b[4..].copy_from_slice(&gid.as_bytes()[..12]);
     u128::from_be_bytes(b)
 }
 

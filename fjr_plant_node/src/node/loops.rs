@@ -11,7 +11,7 @@ use fjr_core::nalgebra::Vector2;
 use fjr_msgs::convert::joint_state_effort;
 use fjr_msgs::{JointState, Time};
 use fjr_ros::realtime::Realtime;
-use fjr_ros::topics::{accept, writer_of};
+use fjr_ros::topics::{accept, publisher_of};
 use fjr_ros::wait::ReadyWait;
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
@@ -163,16 +163,17 @@ impl PlantNode {
             };
             let now = self.wall();
             let writer = match &got {
-                Some(Ok((_, info))) => writer_of(info),
+                Some(Ok((_, info))) => publisher_of(info),
                 _ => 0,
             };
             let effort = |m: &JointState| joint_state_effort(m).map(|t| (t, m.header.stamp));
-            let got = got.map(|r| accept(r, effort));
+            let mut got = got.map(|r| accept(r, effort));
             if let Some(Ok((t, _))) = &got {
                 if self.logic.is_foreign(writer) {
-                    // A second publisher's answer is no answer (keep the first).
+                    // A second publisher's answer is no answer (keep the first): counted, then
+                    // handled as silence (resend; after a watchdog timeout, forget the first).
                     self.command_from(*t, self.logic.t(), writer);
-                    continue;
+                    got = None;
                 }
             }
             if let Some(Ok((_, s))) = &got {
@@ -196,6 +197,8 @@ impl PlantNode {
                 None => {
                     self.publish_state(stamp, self.logic.t(), tau);
                     if let Silence::ResendAndWarn(s) = self.lockstep.silent(now, &self.logic) {
+                        // Silent for a watchdog timeout of wall time: another publisher may take over.
+                        self.logic.forget_publisher();
                         if apply {
                             self.shell.log().warn(format_args!(
                                 "no torque command for {s:.2} s: time stopped, waiting"
