@@ -268,11 +268,8 @@ impl ControllerNode {
             if *stop.borrow() {
                 break Ok(());
             }
-            if self.sentinel.as_ref().is_some_and(|s| !s.dds_alive()) {
-                break Err(anyhow::anyhow!(
-                    "the DDS event loop of this process has ended (RustDDS stops on EINTR after a \
-                     SIGSTOP/SIGCONT): no state can come in and no command go out; stopping"
-                ));
+            if let Some(Err(e)) = self.sentinel.as_ref().map(Sentinel::dds_alive) {
+                break Err(e.into());
             }
             let now = self.now();
             self.housekeeping(now, &mut next_diag);

@@ -117,23 +117,22 @@ pub struct PlantLogic {
     command: Option<(Vector2<f64>, f64)>,
     wrench: Option<(Vector2<f64>, f64)>,
     counters: Counters,
-    owner: Option<Writer>,
-    last_foreign: Option<Writer>,
+    owner: Option<Publisher>,
+    last_foreign: Option<Publisher>,
 }
 
 /// A command publisher's identity (its DDS participant: the GUID prefix of its writer).
-pub type Writer = u128;
+pub type Publisher = u128;
 
 /// What became of a valid torque command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CommandOutcome {
     /// Stored: applied from now on.
     Applied,
-    /// Ignored: another publisher's command while the plant follows its first one. `new_writer` is
-    /// true for the first command of a publisher (or when they alternate), for the log.
+    /// Ignored: another publisher's command while the plant follows its first one.
     Ignored {
-        /// True when this publisher was not the last one ignored.
-        new_writer: bool,
+        /// True when this publisher was not the last one ignored (for the log).
+        new_publisher: bool,
     },
 }
 
@@ -227,7 +226,7 @@ impl PlantLogic {
         }
     }
 
-    /// Stores a validated torque command from publisher `writer` received at `now`, under the
+    /// Stores a validated torque command from `publisher` received at `now`, under the
     /// plant's policy for more than one command stream: **keep the first**. The publisher whose
     /// command releases the plant (the first command, or the first after a watchdog trip) is the one
     /// it follows; valid commands of any other publisher are ignored and counted
@@ -235,14 +234,19 @@ impl PlantLogic {
     /// the same states would otherwise interleave their torques period by period. When the followed
     /// publisher falls silent the watchdog trips, and the next command, from whichever publisher,
     /// takes over.
-    pub fn command_from(&mut self, tau: Vector2<f64>, now: f64, writer: Writer) -> CommandOutcome {
-        if self.phase == Phase::Running && self.owner.is_some_and(|w| w != writer) {
+    pub fn command_from(
+        &mut self,
+        tau: Vector2<f64>,
+        now: f64,
+        publisher: Publisher,
+    ) -> CommandOutcome {
+        if self.is_foreign(publisher) {
             self.counters.foreign_commands += 1;
-            let new_writer = self.last_foreign != Some(writer);
-            self.last_foreign = Some(writer);
-            return CommandOutcome::Ignored { new_writer };
+            let new_publisher = self.last_foreign != Some(publisher);
+            self.last_foreign = Some(publisher);
+            return CommandOutcome::Ignored { new_publisher };
         }
-        self.owner = Some(writer);
+        self.owner = Some(publisher);
         self.command(tau, now);
         CommandOutcome::Applied
     }
@@ -254,10 +258,10 @@ impl PlantLogic {
         self.owner = None;
     }
 
-    /// True when `writer` is not the publisher the plant follows while running (its command would
-    /// be ignored by [`command_from`](Self::command_from)).
-    pub fn is_foreign(&self, writer: Writer) -> bool {
-        self.phase == Phase::Running && self.owner.is_some_and(|w| w != writer)
+    /// True when `publisher` is not the one the plant follows while running (its command would be
+    /// ignored by [`command_from`](Self::command_from)).
+    pub fn is_foreign(&self, publisher: Publisher) -> bool {
+        self.phase == Phase::Running && self.owner.is_some_and(|p| p != publisher)
     }
 
     /// Counts a rejected torque command.
@@ -478,11 +482,15 @@ mod tests {
         let other = Vector2::new(25.0, -25.0);
         assert_eq!(
             l.command_from(other, 0.001, b),
-            CommandOutcome::Ignored { new_writer: true }
+            CommandOutcome::Ignored {
+                new_publisher: true
+            }
         );
         assert_eq!(
             l.command_from(other, 0.0015, b),
-            CommandOutcome::Ignored { new_writer: false }
+            CommandOutcome::Ignored {
+                new_publisher: false
+            }
         );
         assert!(l.is_foreign(b) && !l.is_foreign(a));
         assert_eq!(
@@ -500,7 +508,9 @@ mod tests {
         assert_eq!(l.step(0.21).tau, other);
         assert_eq!(
             l.command_from(hold, 0.211, a),
-            CommandOutcome::Ignored { new_writer: true }
+            CommandOutcome::Ignored {
+                new_publisher: true
+            }
         );
         assert_eq!(l.counters().foreign_commands, 3);
     }

@@ -4,7 +4,7 @@
 
 use crate::diagnostics::{self, LoopWindow, PlantReport, Timing};
 use crate::latency::{AnswerTracker, LatencySummary};
-use crate::logic::{CommandOutcome, Phase, PlantLogic, Settings, Writer};
+use crate::logic::{CommandOutcome, Phase, PlantLogic, Publisher, Settings};
 use crate::schedule::Lockstep;
 use anyhow::Result;
 use fjr_core::config::{
@@ -22,7 +22,7 @@ use fjr_ros::logging::log_rejected;
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::realtime::Realtime;
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
-use fjr_ros::sentinel::Sentinel;
+use fjr_ros::sentinel::{DdsEnded, Sentinel};
 use fjr_ros::shell::{NodeDecl, NodeShell};
 use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
 use fjr_ros::topics::{accept, publisher_of, take_all};
@@ -287,11 +287,11 @@ impl PlantNode {
     /// Commands of a publisher other than the one the plant follows are ignored and counted
     /// ([`PlantLogic::command_from`]: keep the first).
     fn command(&mut self, sample: ReadResult<(JointState, MessageInfo)>, now: f64) -> Option<Time> {
-        let writer = sample.as_ref().map_or(0, |(_, info)| publisher_of(info));
+        let publisher = sample.as_ref().map_or(0, |(_, info)| publisher_of(info));
         match accept(sample, |m| {
             joint_state_effort(m).map(|tau| (tau, m.header.stamp))
         }) {
-            Ok((tau, stamp)) => self.command_from(tau, now, writer).then(|| {
+            Ok((tau, stamp)) => self.command_from(tau, now, publisher).then(|| {
                 self.answers.answered(stamp.as_nanos(), self.wall_ns());
                 stamp
             }),
@@ -302,16 +302,16 @@ impl PlantNode {
         }
     }
 
-    /// A valid command of `writer`: true when applied; false when ignored (logged for each new
+    /// A valid command of `publisher`: true when applied; false when ignored (logged for each new
     /// publisher, then every 1000th).
-    fn command_from(&mut self, tau: Vector2<f64>, now: f64, writer: Writer) -> bool {
-        match self.logic.command_from(tau, now, writer) {
+    fn command_from(&mut self, tau: Vector2<f64>, now: f64, publisher: Publisher) -> bool {
+        match self.logic.command_from(tau, now, publisher) {
             CommandOutcome::Applied => true,
-            CommandOutcome::Ignored { new_writer } => {
+            CommandOutcome::Ignored { new_publisher } => {
                 let n = self.logic.counters().foreign_commands;
-                if new_writer || n % 1000 == 0 {
+                if new_publisher || n % 1000 == 0 {
                     self.shell.log().warn(format_args!(
-                        "torque commands from a second publisher ({writer:032x}) on the command \
+                        "torque commands from a second publisher ({publisher:024x}) on the command \
                          topic: ignored, following the first (#{n} ignored); is a second \
                          controller running?"
                     ));
@@ -368,14 +368,8 @@ impl PlantNode {
 
     /// Ok while the node's DDS threads live; the error to stop with once one has ended
     /// ([`Sentinel::dds_alive`]).
-    fn dds_alive(&self) -> Result<()> {
-        match &self.sentinel {
-            Some(s) if !s.dds_alive() => Err(anyhow::anyhow!(
-                "the DDS event loop of this process has ended (RustDDS stops on EINTR after a \
-                 SIGSTOP/SIGCONT): no state can go out and no command come in; stopping"
-            )),
-            _ => Ok(()),
-        }
+    fn dds_alive(&self) -> Result<(), DdsEnded> {
+        self.sentinel.as_ref().map_or(Ok(()), Sentinel::dds_alive)
     }
 
     fn maybe_diagnostics(&mut self, now: f64) {

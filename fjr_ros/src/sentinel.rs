@@ -105,6 +105,14 @@ impl Intruders {
     }
 }
 
+/// A RustDDS thread of this process has ended: the node can neither hear nor be heard.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "the DDS event loop of this process has ended (RustDDS stops on EINTR after a SIGSTOP/SIGCONT): \
+     nothing can come in or go out; stopping"
+)]
+pub struct DdsEnded;
+
 /// The sentinel's thread; stops when dropped.
 #[derive(Debug)]
 pub struct Sentinel {
@@ -230,9 +238,13 @@ impl Sentinel {
         self.present.load(Ordering::Relaxed)
     }
 
-    /// False once a RustDDS thread of this process has ended (see the [module](self) docs).
-    pub fn dds_alive(&self) -> bool {
-        !self.dds_dead.load(Ordering::Relaxed)
+    /// Ok while the RustDDS threads of this process live; [`DdsEnded`] once one has ended (see the
+    /// [module](self) docs): the node cannot communicate any more and should stop with it.
+    pub fn dds_alive(&self) -> Result<(), DdsEnded> {
+        match self.dds_dead.load(Ordering::Relaxed) {
+            false => Ok(()),
+            true => Err(DdsEnded),
+        }
     }
 }
 

@@ -82,7 +82,7 @@ impl PlantNode {
             self.publish_state(self.stamp(), now, &tau);
             self.maybe_diagnostics(now);
             if let Err(e) = self.dds_alive() {
-                ended = Err(e);
+                ended = Err(e.into());
                 break;
             }
         }
@@ -162,17 +162,17 @@ impl PlantNode {
                 _ = stop.changed() => continue,
             };
             let now = self.wall();
-            let writer = match &got {
+            let publisher = match &got {
                 Some(Ok((_, info))) => publisher_of(info),
                 _ => 0,
             };
             let effort = |m: &JointState| joint_state_effort(m).map(|t| (t, m.header.stamp));
             let mut got = got.map(|r| accept(r, effort));
             if let Some(Ok((t, _))) = &got {
-                if self.logic.is_foreign(writer) {
+                if self.logic.is_foreign(publisher) {
                     // A second publisher's answer is no answer (keep the first): counted, then
                     // handled as silence (resend; after a watchdog timeout, forget the first).
-                    self.command_from(*t, self.logic.t(), writer);
+                    self.command_from(*t, self.logic.t(), publisher);
                     got = None;
                 }
             }
@@ -183,7 +183,7 @@ impl PlantNode {
                 Some(Ok((t, s))) if self.lockstep.answered(s.as_nanos(), now) => {
                     if apply {
                         self.drain_inputs(self.logic.t());
-                        self.command_from(t, self.logic.t(), writer);
+                        self.command_from(t, self.logic.t(), publisher);
                     }
                     return true;
                 }
