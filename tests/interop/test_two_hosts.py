@@ -131,14 +131,18 @@ def net():
     assert n.robot.holder.poll() is not None and n.control.holder.poll() is not None
 
 
+def start_node(launch, net, kind, name, files, params=None):
+    """fjr_plant_node on the robot's host or fjr_controller_node on the control host."""
+    host = net.robot if kind == "plant" else net.control
+    return launch(kind, name=name, params_files=files, params={**FAST_DIAG, **(params or {})}, prefix=host.enter)
+
+
 def start_pair(launch, net, plant_params=None, ctrl_params=None, files=(PAPER,)):
-    plant = launch("plant", name="plant", params_files=files, params={**FAST_DIAG, **(plant_params or {})},
-                   prefix=net.robot.enter)
+    plant = start_node(launch, net, "plant", "plant", files, plant_params)
     obs = launch.script("observer", OBSERVER, prefix=net.robot.enter)
     w = Watch(obs, [plant, obs])
     w.wait(lambda: w.ready and w.plant, 30, "the bystander hearing the plant's status")
-    ctrl = launch("controller", name="controller", params_files=files,
-                  params={**FAST_DIAG, **(ctrl_params or {})}, prefix=net.control.enter)
+    ctrl = start_node(launch, net, "controller", "controller", files, ctrl_params)
     w.procs.append(ctrl)
     return plant, ctrl, w
 
@@ -207,6 +211,12 @@ def wait_log(w, proc, text, after, timeout):
     return log_time(proc, text, after)
 
 
+def assert_detected_on_timeout(after):
+    """A silence is detected when its timeout has run from the last sample before the fault (which
+    left at most a period or two before it), not before; 0.1 s of slack for this loaded VM."""
+    assert TIMEOUT - 0.005 <= after <= TIMEOUT + 0.1, f"detected {after:.3f} s after the fault"
+
+
 def err(q1, q2):
     return max(abs(q1 - Q_D[0]), abs(q2 - Q_D[1]))
 
@@ -229,10 +239,11 @@ def resume_step(w, at):
 
 
 def wait_settled(w, what):
-    """Runs until the arm is at q_d: 0.5 s of joint_states inside the 2 % band."""
+    """Runs until the arm is at q_d: 1 s of joint_states inside the 2 % band (half a second was once
+    met on the way in, at 3.5 s of regulation, with the arm still leaving the band after it)."""
     def ok():
-        recent = [x for x in w.q if x[0] >= w.q[-1][0] - 500_000_000] if w.q else []
-        return len(recent) > 300 and all(in_band(a, b) for _, a, b in recent)
+        recent = [x for x in w.q if x[0] >= w.q[-1][0] - 1_000_000_000] if w.q else []
+        return len(recent) > 800 and all(in_band(a, b) for _, a, b in recent)
     w.wait(ok, 30, what)
 
 
@@ -269,10 +280,8 @@ def test_two_s_partition_trips_the_watchdog_and_both_resume(launch, net):
            plant_resume_s=resumed - t1, controller_resume_s=ctrl_resumed - t1, max_err_rad=bound,
            resume_torque_step_Nm=step, trips=trips)
     assert trips == 1
-    # Detected by the plant within its command timeout of the last command before the partition
-    # (that command left at most a period or two before t0), not before.
-    assert TIMEOUT - 0.005 <= tripped - t0 <= TIMEOUT + 0.1
-    assert TIMEOUT - 0.005 <= stale - t0 <= TIMEOUT + 0.1
+    assert_detected_on_timeout(tripped - t0)
+    assert_detected_on_timeout(stale - t0)
     assert bound < 0.05, "braked, the arm stays where it was"
     assert step <= TORQUE_LIMIT and peak <= TORQUE_LIMIT
 
@@ -286,7 +295,7 @@ def test_controller_sigkill_then_a_new_controller_takes_over(launch, net):
     tripped = wait_log(w, plant, "watchdog: controller silent", t0, 5)
     w.wait(lambda: time.time() >= t0 + 1.0, 5, "a second without a controller")
     t1 = time.time()
-    ctrl2 = launch("controller", name="controller2", params_files=REG, params=FAST_DIAG, prefix=net.control.enter)
+    ctrl2 = start_node(launch, net, "controller", "controller2", REG)
     w.procs.append(ctrl2)
     resumed = wait_log(w, plant, "running", t1, 30)
     wait_settled(w, "the arm back at q_d under the new controller")
@@ -295,7 +304,7 @@ def test_controller_sigkill_then_a_new_controller_takes_over(launch, net):
     report("controller SIGKILL", plant_detect_s=tripped - t0, new_controller_to_running_s=resumed - t1,
            max_err_rad=bound, resume_torque_step_Nm=step)
     assert wait_trips(w, 1, resumed) == 1
-    assert TIMEOUT - 0.005 <= tripped - t0 <= TIMEOUT + 0.1
+    assert_detected_on_timeout(tripped - t0)
     assert bound < 0.05
     assert step <= TORQUE_LIMIT and peak <= TORQUE_LIMIT
 
@@ -312,7 +321,7 @@ def test_plant_sigkill_then_a_restarted_plant_is_picked_up(launch, net):
     late = [x for x in w.tau if x[0] * 1e-9 > stale]
     assert not late, f"{len(late)} commands after the controller saw the states stop"
     t1 = time.time()
-    plant2 = launch("plant", name="plant2", params_files=REG, params=FAST_DIAG, prefix=net.robot.enter)
+    plant2 = start_node(launch, net, "plant", "plant2", REG)
     w.procs.append(plant2)
     resumed = wait_log(w, ctrl, "states resumed: commanding again (observer restarted)", t1, 30)
     running = wait_log(w, plant2, "running", t1, 30)
@@ -323,7 +332,7 @@ def test_plant_sigkill_then_a_restarted_plant_is_picked_up(launch, net):
     settled = settled_from(q, 0.0, 5.0)
     report("plant SIGKILL", controller_detect_s=stale - t0, restarted_plant_to_answered_s=resumed - t1,
            restarted_plant_running_s=running - t1, settled_s=settled if settled is not None else -1.0)
-    assert TIMEOUT - 0.005 <= stale - t0 <= TIMEOUT + 0.1
+    assert_detected_on_timeout(stale - t0)
     assert w.plant_last("watchdog_trips") == "0"
     # Offline (a fresh controller) regulation settles at 2.75 s; this controller keeps its adaptive
     # estimates from the first plant.
@@ -357,10 +366,9 @@ def test_sigstop_for_one_s_is_a_missing_peer_then_recovered(launch, net, who):
         assert "DDS event loop of this process has ended" in target.stderr()
         t2 = time.time()
         if who == "controller":
-            again = launch("controller", name="controller2", params_files=REG, params=FAST_DIAG,
-                           prefix=net.control.enter)
+            again = start_node(launch, net, "controller", "controller2", REG)
         else:
-            again = launch("plant", name="plant2", params_files=REG, params=FAST_DIAG, prefix=net.robot.enter)
+            again = start_node(launch, net, "plant", "plant2", REG)
             plant = again
         w.procs.append(again)
         resumed = wait_log(w, plant, "running", t2, 30)
@@ -371,7 +379,7 @@ def test_sigstop_for_one_s_is_a_missing_peer_then_recovered(launch, net, who):
     trips = wait_trips(w, 0 if (restarted and who == "plant") else 1, resumed)
     report(f"{who} SIGSTOP 1 s", detect_s=detected - t0, resumed_after_cont_s=resumed - t1, trips=trips,
            stopped_on_dead_dds=restarted)
-    assert TIMEOUT - 0.005 <= detected - t0 <= TIMEOUT + 0.1
+    assert_detected_on_timeout(detected - t0)
     if not (restarted and who == "plant"):
         # The same plant: its watchdog saw the silence (a stopped plant sees it when it wakes).
         assert trips == 1
@@ -382,7 +390,7 @@ def test_a_second_controller_is_ignored_and_reported(launch, net):
     plant, ctrl, w = start_pair(launch, net, files=REG)
     wait_settled(w, "the arm settled at q_d")
     t0 = time.time()
-    ctrl2 = launch("controller", name="controller2", params_files=REG, params=FAST_DIAG, prefix=net.control.enter)
+    ctrl2 = start_node(launch, net, "controller", "controller2", REG)
     w.procs.append(ctrl2)
     logged = wait_log(w, plant, "torque commands from a second publisher", t0, 30)
     n = len(w.plant)
@@ -433,9 +441,14 @@ def test_publishers_of_another_type_on_the_command_topics_are_reported(launch, n
     w.wait(lambda: w.plant_last("other_type_publishers") == "2" and w.plant[-1][3] == WARN
            and "2 publishers of another type" in w.plant[-1][4], 10,
            "/diagnostics warning of both wrong-type publishers")
-    w.wait(lambda: time.time() >= logged + 1.0, 5, "a second of wrong-type samples")
+    # The intruder's start (a Python process loading rclpy on this 2-core machine) can starve the
+    # loop for ~0.1 s and push the arm out of the band: that is load, not its samples. Judge the arm
+    # over a second of its publishing once it is back at q_d.
+    wait_settled(w, "the arm at q_d with the wrong-type publishers running")
+    since = time.time()
+    w.wait(lambda: time.time() >= since + 1.0, 5, "a second of wrong-type samples")
     assert plant.alive() and ctrl.alive()
-    assert max_err(w, logged, logged + 1.0) <= min(BAND), "nothing of theirs reaches the plant"
+    assert max_err(w, since, since + 1.0) <= min(BAND), "nothing of theirs reaches the plant"
     assert w.plant_last("rejected_torque_commands") == "0" and w.plant_last("rejected_wrenches") == "0"
     assert int(w.plant_last("watchdog_trips")) == 0
     intruder.stop()

@@ -7,7 +7,7 @@
         net.set_loss(100)   # a partition
         net.set_loss(0)     # the link back
 
-Each namespace belongs to a holder process (`unshare -n cat`, reading a pipe from this process): it
+Each namespace belongs to a holder process (`unshare -n` then `cat`, reading a pipe from this process): it
 lives while the holder or anything started in it lives, and the veth pair, its addresses and the
 nftables table vanish with it. `close()` (the context manager's exit, also when a test fails) ends
 the holders; if this process dies, the holders see their pipe close and exit on their own.
@@ -48,7 +48,12 @@ class Host:
 
     def __init__(self, name):
         self.name = name
-        self.holder = subprocess.Popen(["unshare", "-n", "cat"], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL)
+        # The holder says when it is in its own namespace: before that, moving a link to its pid
+        # would move it into ours.
+        self.holder = subprocess.Popen(["unshare", "-n", "sh", "-c", "echo ready; exec cat"],
+                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        if self.holder.stdout.readline().strip() != "ready":
+            raise RuntimeError(f"the {name} namespace's holder did not start (exit {self.holder.wait()})")
         self.netns = f"/proc/{self.holder.pid}/ns/net"
         self.ifname = None
         self.addr = None
