@@ -7,6 +7,7 @@ runs fjr_controller_node. Faults: nftables loss on the veth (twohosts.py), signa
 Every namespace, veth and nftables table is gone when the test ends, pass or fail (checked).
 """
 import json
+import os
 import re
 import signal
 import time
@@ -129,6 +130,21 @@ def net():
     yield n
     n.close()
     assert n.robot.holder.poll() is not None and n.control.holder.poll() is not None
+
+
+DDS_THREADS = ("RustDDS Partici", "RustDDS discove")  # as fjr_ros::sentinel names them
+
+
+def dds_threads_alive(pid):
+    """Whether process `pid` still has each of RustDDS's long-lived threads (from /proc)."""
+    names = []
+    for task in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{task}/comm") as f:
+                names.append(f.read())
+        except OSError:
+            continue  # the thread ended meanwhile
+    return all(any(n.startswith(prefix) for n in names) for prefix in DDS_THREADS)
 
 
 def start_node(launch, net, kind, name, files, params=None):
@@ -359,6 +375,11 @@ def test_sigstop_for_one_s_is_a_missing_peer_then_recovered(launch, net, who):
     w.procs.remove(target)
     w.wait(lambda: not target.alive() or log_time(plant, "running", max(t1, detected)) is not None, 15,
            f"the plant running again or the {who} stopping")
+    # The loop running again does not tell: the discovery thread may have ended while the event
+    # loop carries on, and the node's sentinel looks only once a second. The threads tell: every
+    # thread of the stopped process has run since SIGCONT (its epoll_wait returned then).
+    if target.alive() and not dds_threads_alive(target.popen.pid):
+        w.wait(lambda: not target.alive(), 5, f"the {who} stopping on its ended DDS threads")
     restarted = not target.alive()
     if restarted:
         target.killed = True  # its non-zero exit is the documented reaction
@@ -376,13 +397,21 @@ def test_sigstop_for_one_s_is_a_missing_peer_then_recovered(launch, net, who):
         w.procs.append(target)
         resumed = log_time(plant, "running", max(t1, detected))
     wait_settled(w, "the arm back at q_d")
-    trips = wait_trips(w, 0 if (restarted and who == "plant") else 1, resumed)
+    if restarted and who == "plant":
+        expected = 0  # a new plant
+    elif restarted:
+        # The silence of the stop, and, when the old controller's event loop outlived its discovery
+        # thread and it commanded again until its sentinel stopped it, the silence after that.
+        resumed_old = log_time(plant, "running", max(t1, detected))
+        expected = 1 + (resumed_old is not None and resumed_old < t2)
+    else:
+        expected = 1  # the silence of the stop (a stopped plant sees it when it wakes)
+    trips = wait_trips(w, expected, resumed)
     report(f"{who} SIGSTOP 1 s", detect_s=detected - t0, resumed_after_cont_s=resumed - t1, trips=trips,
            stopped_on_dead_dds=restarted)
     assert_detected_on_timeout(detected - t0)
+    assert trips == expected
     if not (restarted and who == "plant"):
-        # The same plant: its watchdog saw the silence (a stopped plant sees it when it wakes).
-        assert trips == 1
         assert max_err(w, t0, resumed) < 0.05
 
 
