@@ -54,27 +54,35 @@ pub struct ControllerReport<'a> {
     pub publishers: PublisherHealth,
     /// Publish times.
     pub publish_times: &'a PublishTimes,
+    /// Publishers of another message type on the input topics (`fjr_ros::sentinel`).
+    pub other_type_publishers: u64,
 }
 
-/// The controller's status: ERROR while states are stale, WARN before the first answer or after
-/// rejected messages, OK otherwise.
+/// The controller's status: ERROR while states are stale, WARN before the first answer, after
+/// rejected messages or while publishers of another type are on its inputs, OK otherwise.
 pub fn status(r: &ControllerReport<'_>, hardware_id: String) -> DiagnosticStatus {
     let c = &r.counters;
     let level = if r.stale {
         DiagnosticStatus::ERROR
-    } else if c.answered == 0 || c.rejected > 0 {
+    } else if c.answered == 0 || c.rejected > 0 || r.other_type_publishers > 0 {
         DiagnosticStatus::WARN
     } else {
         DiagnosticStatus::OK
     };
     let mode = r.mode.map_or("-", |m| m.as_str());
-    let message = if r.stale {
+    let mut message = if r.stale {
         "states stale: not commanding".to_string()
     } else if c.answered == 0 {
         "waiting for the first state".to_string()
     } else {
         format!("answering, mode {mode}")
     };
+    if r.other_type_publishers > 0 {
+        message += &format!(
+            "; {} publishers of another type on the input topics",
+            r.other_type_publishers
+        );
+    }
     DiagnosticStatus {
         level,
         name: format!("{CONTROLLER_NODE}: control loop"),
@@ -91,6 +99,7 @@ pub fn status(r: &ControllerReport<'_>, hardware_id: String) -> DiagnosticStatus
             KeyValue::new("saturated_periods", c.saturated),
             KeyValue::new("stale_events", c.stale_events),
             KeyValue::new("skipped_states", c.skipped_states),
+            KeyValue::new("other_type_publishers", r.other_type_publishers),
             KeyValue::new(
                 "mean_publish_time_us",
                 format!("{:.1}", r.publish_times.mean() * 1e6),
@@ -123,6 +132,7 @@ mod tests {
             },
             publishers: PublisherHealth::default(),
             publish_times: t,
+            other_type_publishers: 0,
         }
     }
 
@@ -146,6 +156,18 @@ mod tests {
             (s.level, s.message.as_str()),
             (DiagnosticStatus::ERROR, "states stale: not commanding")
         );
+        let mut r = report(false, 10, 0, &t);
+        r.other_type_publishers = 2;
+        let s = status(&r, String::new());
+        assert_eq!(
+            (s.level, s.message.as_str()),
+            (
+                DiagnosticStatus::WARN,
+                "answering, mode compliance; 2 publishers of another type on the input topics"
+            )
+        );
+        let n = s.values.iter().find(|kv| kv.key == "other_type_publishers");
+        assert_eq!(n.map(|kv| kv.value.as_str()), Some("2"));
     }
 
     #[test]

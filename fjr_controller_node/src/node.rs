@@ -379,6 +379,7 @@ impl ControllerNode {
             counters: self.logic.counters(),
             publishers: self.shell.health(&self.out),
             publish_times: &self.publish_times,
+            other_type_publishers: self.sentinel.as_ref().map_or(0, Sentinel::present),
         };
         let status = diagnostics::status(&report, self.shell.log().name().to_string());
         self.publish_times.new_window();

@@ -451,15 +451,17 @@ rclpy.init()
 n = rclpy.create_node("fjr_wrong_type_intruder")
 a = n.create_publisher(String, "/fjr/torque_cmd", 10)
 b = n.create_publisher(Float64MultiArray, "/fjr/wrench_cmd", 10)
+c = n.create_publisher(String, "/dynamic_joint_states", 10)
 print("publishing", flush=True)
 while True:
     a.publish(String(data="not a torque"))
     b.publish(Float64MultiArray(data=[1e300, float("nan"), 3.0]))
+    c.publish(String(data="not a state"))
     time.sleep(0.01)
 """
 
 
-def test_publishers_of_another_type_on_the_command_topics_are_reported(launch, net, tmp_path):
+def test_publishers_of_another_type_on_the_input_topics_are_reported(launch, net, tmp_path):
     plant, ctrl, w = start_pair(launch, net, files=REG)
     wait_settled(w, "the arm settled at q_d")
     script = tmp_path / "intruder.py"
@@ -470,6 +472,9 @@ def test_publishers_of_another_type_on_the_command_topics_are_reported(launch, n
     w.wait(lambda: w.plant_last("other_type_publishers") == "2" and w.plant[-1][3] == WARN
            and "2 publishers of another type" in w.plant[-1][4], 10,
            "/diagnostics warning of both wrong-type publishers")
+    w.wait(lambda: w.ctrl and w.ctrl[-1][2].get("other_type_publishers") == "1" and w.ctrl[-1][3] == WARN
+           and "1 publishers of another type" in w.ctrl[-1][4], 10,
+           "the controller's /diagnostics warning of the wrong-type publisher on /dynamic_joint_states")
     # The intruder's start (a Python process loading rclpy on this 2-core machine) can starve the
     # loop for ~0.1 s and push the arm out of the band: that is load, not its samples. Judge the arm
     # over a second of its publishing once it is back at q_d.
@@ -481,6 +486,6 @@ def test_publishers_of_another_type_on_the_command_topics_are_reported(launch, n
     assert w.plant_last("rejected_torque_commands") == "0" and w.plant_last("rejected_wrenches") == "0"
     assert int(w.plant_last("watchdog_trips")) == 0
     intruder.stop()
-    w.wait(lambda: w.plant_last("other_type_publishers") == "0", 30, "the count back to 0 once they are gone")
-    assert "other_type_publishers" in w.plant[-1][2]
+    w.wait(lambda: w.plant_last("other_type_publishers") == "0" and w.ctrl[-1][2]["other_type_publishers"] == "0",
+           30, "the counts back to 0 once they are gone")
     report("wrong-type publishers", reported_after_s=logged - t0)
