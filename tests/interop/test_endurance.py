@@ -1,0 +1,199 @@
+"""Endurance (issue 8): the node pair as two processes for a long run, a force event every 30 s.
+
+- `test_realtime_with_a_subscriber_on_every_topic`: realtime 1 kHz for 10 minutes (20 events) with
+  a user's rclpy listener (rclpy default QoS, as `ros2 topic echo`) on every fjr topic, and `fjr
+  record` on `dynamic_joint_states` (no control_msgs wheel exists for rclpy). No watchdog trip, no
+  stale states, every event to compliance and back, the arm back in the 2 % band after each one,
+  missed periods counted and reported, memory flat. Runs in the README's test command.
+- `test_soak_one_hour_lockstep`: one hour of simulated time in lockstep (120 events), the same checks
+  and memory flat: RSS of each node at the end within 10 % of that after the first simulated minute.
+  Opt-in (`FJR_SOAK=1`, about 15 minutes here); its figures are in docs/RELIABILITY.md.
+
+`FJR_ENDURANCE_S` shortens the realtime run (whole 30 s cycles) for a quick local check.
+"""
+import json
+import os
+import shutil
+import time
+
+import pytest
+import yaml
+
+from conftest import BIN_DIR, PAPER, Q_D, Proc
+
+PLANT = "fjr_plant_node: simulation loop"
+CONTROLLER = "fjr_controller_node: control loop"
+LISTENER = os.path.join(os.path.dirname(__file__), "listen.py")
+BAND = (0.02 * Q_D[0], 0.02 * Q_D[1])
+CYCLE = 30.0
+# Eq.(63)'s event of the paper's scenario (config/paper.yaml), repeated at 7 s into each cycle.
+EVENT = dict(start=7.0, end=8.5, ramp=0.04, fx=1.5, fy=-2.0)
+# Offline the paper's run is back in the band by 12.74 s, 4.2 s after the event ends; judge the arm
+# from 16 s of each cycle until the next event starts.
+SETTLED_FROM, NEXT_EVENT = 16.0, EVENT["start"]
+FIRST_MINUTE = 60.0
+
+
+def events_file(tmp_path, n):
+    """A params overlay with `n` copies of the paper's force event, one per 30 s cycle."""
+    ev = {k: [] for k in EVENT}
+    for i in range(n):
+        for k, v in EVENT.items():
+            ev[k].append(v + i * CYCLE if k in ("start", "end") else v)
+    p = tmp_path / "events.yaml"
+    p.write_text(yaml.safe_dump({"/**/fjr_plant_node": {"ros__parameters": {"force_events": ev}}}))
+    return p
+
+
+def rss_kib(pid):
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    raise AssertionError(f"no VmRSS for pid {pid}")
+
+
+class Listener:
+    """What listen.py printed so far, read as it comes."""
+
+    def __init__(self, proc, procs):
+        self.proc, self.procs = proc, procs
+        self._f = open(proc.out_path)
+        self._buf = ""
+        self.ready = False
+        self.seconds = []  # the once-a-second records
+        self.plant, self.ctrl = [], []  # (stamp ns, values, level, message)
+        self.modes = []
+
+    def poll(self):
+        self._buf += self._f.read()
+        *lines, self._buf = self._buf.split("\n")
+        for line in lines:
+            e = json.loads(line)
+            if e["k"] == "second":
+                self.seconds.append(e)
+            elif e["k"] == "diag" and e["name"] in (PLANT, CONTROLLER):
+                (self.plant if e["name"] == PLANT else self.ctrl).append((e["stamp"], e["v"], e["level"], e["msg"]))
+            elif e["k"] == "mode":
+                self.modes.append(e["mode"])
+            elif e["k"] == "ready":
+                self.ready = True
+
+    def t(self):
+        """The plant's scenario time in its latest status (-1 before any)."""
+        return float(self.plant[-1][1]["scenario_time_s"]) if self.plant else -1.0
+
+    def wait(self, cond, timeout, what):
+        end = time.monotonic() + timeout
+        while True:
+            self.poll()
+            if cond():
+                return
+            for p in self.procs:
+                if not p.alive():
+                    pytest.fail(f"{p.name} exited ({p.popen.returncode}) while waiting for {what}:\n"
+                                + p.stderr()[-3000:], pytrace=False)
+            if time.monotonic() > end:
+                pytest.fail(f"timed out after {timeout} s waiting for {what}; last plant status: "
+                            f"{self.plant[-1][1] if self.plant else None}", pytrace=False)
+            time.sleep(0.2)
+
+    def scenario_q(self):
+        """[(scenario t, q1, q2)] of the once-a-second q samples, their stamps mapped to scenario
+        time through the nearest earlier plant status (stamp and scenario time of one moment)."""
+        anchors = sorted((s, float(v["scenario_time_s"])) for s, v, *_ in self.plant if v["phase"] == "running")
+        out, j = [], 0
+        for e in sorted((e for e in self.seconds if e["q"]), key=lambda e: e["q_stamp"]):
+            while j + 1 < len(anchors) and anchors[j + 1][0] <= e["q_stamp"]:
+                j += 1
+            if anchors and anchors[j][0] <= e["q_stamp"]:
+                s0, t0 = anchors[j]
+                out.append((t0 + (e["q_stamp"] - s0) * 1e-9, *e["q"]))
+        return out
+
+
+def endurance(launch, tmp_path, duration, lockstep, topics, extra=None):
+    """Runs the pair for `duration` s of scenario time with an event per cycle; checks and returns
+    the figures."""
+    n_events = int(duration // CYCLE)
+    files = (PAPER, events_file(tmp_path, n_events))
+    params = {"clock_mode": "lockstep"} if lockstep else {}
+    obs = launch.script("listener", LISTENER, *topics)
+    w = Listener(obs, [obs])
+    w.wait(lambda: w.ready, 30, "the listener")
+    plant = launch("plant", name="plant", params_files=files, params=params)
+    ctrl = launch("controller", name="controller", params_files=files, params=params)
+    w.procs += [plant, ctrl, *(extra or [])]
+    wall0 = time.monotonic()
+    w.wait(lambda: w.t() >= FIRST_MINUTE, 300, "the first simulated minute")
+    rss_first = {p.name: rss_kib(p.popen.pid) for p in (plant, ctrl)}
+    timeout = (duration if not lockstep else duration / 2) + 300
+    w.wait(lambda: w.t() >= duration and w.ctrl and w.seconds, timeout, f"{duration} s of scenario time")
+    wall = time.monotonic() - wall0
+    rss_end = {p.name: rss_kib(p.popen.pid) for p in (plant, ctrl)}
+
+    last_p, last_c = w.plant[-1][1], w.ctrl[-1][1]
+    # Counters over the whole run (cumulative keys).
+    assert int(last_p["watchdog_trips"]) == 0, "a watchdog trip"
+    assert int(last_c["stale_events"]) == 0, "the controller saw stale states"
+    assert last_p["rejected_torque_commands"] == "0" and last_c["rejected_messages"] == "0"
+    # The missed periods, counted per window by the plant.
+    running = [v for _, v, *_ in w.plant if v["phase"] == "running"]
+    states = sum(int(v["states_published"]) for v in running)
+    missed = sum(int(v["missed_periods"]) for v in running)
+    worst_window = max(float(v["missed_per_mille"]) for v in running)
+    # Every event to compliance and back; the run ends 21.5 s after the last one.
+    assert w.modes.count("compliance") == n_events, (w.modes.count("compliance"), n_events)
+    assert w.modes[-1] == "vibration_suppression"
+    # The arm back in the band after each event, until the next one (and nothing non-finite).
+    judged = [(t, a, b) for t, a, b in w.scenario_q()
+              if t >= SETTLED_FROM and not (NEXT_EVENT <= t % CYCLE < SETTLED_FROM) and t <= duration]
+    cycles = sorted({int(t // CYCLE) for t, *_ in judged})
+    assert cycles == list(range(n_events)), f"cycles with a judged q sample: {cycles}"
+    out = [(round(t, 2), a, b) for t, a, b in judged
+           if not (abs(a - Q_D[0]) <= BAND[0] and abs(b - Q_D[1]) <= BAND[1])]
+    assert not out, f"out of the 2 % band at {out[:5]}"
+    last = w.seconds[-1]
+    assert all(n == 0 for n in last["nonfinite"].values()), last["nonfinite"]
+    return dict(wall_s=wall, events=n_events, states=states, missed=missed, worst_window=worst_window,
+                rss_first=rss_first, rss_end=rss_end, counts=last["counts"], judged=len(judged),
+                last_plant=last_p, last_ctrl=last_c)
+
+
+def report(name, f):
+    growth = {k: f["rss_end"][k] / f["rss_first"][k] - 1 for k in f["rss_first"]}
+    print(f"\n[endurance] {name}: {f['events']} events in {f['wall_s']:.0f} s wall; missed "
+          f"{f['missed']} of {f['states']} periods ({1000 * f['missed'] / max(f['states'], 1):.2f} ‰; worst "
+          f"window {f['worst_window']:.1f} ‰); q judged at {f['judged']} samples, all in the band; RSS kiB after "
+          f"1 min {f['rss_first']}, at the end {f['rss_end']} (growth "
+          + ", ".join(f"{k} {100 * v:+.1f} %" for k, v in growth.items()) + f"); received {f['counts']}")
+    return growth
+
+
+def test_realtime_with_a_subscriber_on_every_topic(launch, ros_env, tmp_path):
+    duration = CYCLE * max(3, int(float(os.environ.get("FJR_ENDURANCE_S", "600")) // CYCLE))
+    bag = tmp_path / "djs_bag"
+    rec = Proc("fjr_record", [str(BIN_DIR / "fjr"), "record", "--output", str(bag), "--topics",
+                              "/dynamic_joint_states"], dict(ros_env), tmp_path)
+    launch.procs.append(rec)
+    topics = ["/joint_states", "/motor_states", "/fjr/wrench", "/fjr/torque_cmd", "/fjr/controller/state",
+              "/fjr/controller/mode", "/diagnostics"]
+    f = endurance(launch, tmp_path, duration, False, topics, extra=[rec])
+    growth = report(f"realtime {duration:.0f} s", f)
+    # Every topic delivered throughout: at least one sample per period of the run for the 1 kHz ones.
+    for t in ("/joint_states", "/motor_states", "/fjr/wrench", "/fjr/torque_cmd", "/fjr/controller/state"):
+        assert f["counts"][t] >= 0.5 * f["states"], (t, f["counts"][t], f["states"])
+    assert rec.stop() == 0
+    md = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    (djs,) = [t["message_count"] for t in md["topics_with_message_count"]]
+    print(f"[endurance] fjr record: {djs} dynamic_joint_states samples")
+    shutil.rmtree(bag)  # ~0.5 kB a sample
+    assert djs >= 0.5 * f["states"]
+    assert all(g <= 0.10 for g in growth.values()), growth
+
+
+@pytest.mark.skipif(os.environ.get("FJR_SOAK") != "1", reason="opt-in one-hour soak: set FJR_SOAK=1")
+def test_soak_one_hour_lockstep(launch, tmp_path):
+    f = endurance(launch, tmp_path, 3600.0, True, ["/joint_states", "/fjr/controller/mode", "/diagnostics"])
+    growth = report("lockstep soak 3600 s", f)
+    assert all(g <= 0.10 for g in growth.values()), growth
