@@ -6,7 +6,8 @@
   stale states, every event to compliance and back, the arm back in the 2 % band after each one,
   missed periods counted and reported, memory flat. Runs in the README's test command.
 - `test_soak_one_hour_lockstep`: one hour of simulated time in lockstep (120 events), the same checks
-  and memory flat: RSS of each node at the end within 10 % of that after the first simulated minute.
+  and memory flat: RSS of each node at the end within 10 % of that after the first minute (of
+  simulated time and of wall time: see `endurance`).
   Opt-in (`FJR_SOAK=1`, about 15 minutes here); its figures are in docs/RELIABILITY.md.
 
 `FJR_ENDURANCE_S` shortens the realtime run (whole 30 s cycles) for a quick local check.
@@ -125,12 +126,23 @@ def endurance(launch, tmp_path, duration, lockstep, topics, extra=None):
     ctrl = launch("controller", name="controller", params_files=files, params=params)
     w.procs += [plant, ctrl, *(extra or [])]
     wall0 = time.monotonic()
-    w.wait(lambda: w.t() >= FIRST_MINUTE, 300, "the first simulated minute")
-    rss_first = {p.name: rss_kib(p.popen.pid) for p in (plant, ctrl)}
+    # RSS of both nodes once a minute of scenario time: [(scenario s, wall s, {name: kiB})].
+    series = []
+
+    def sample_rss():
+        if w.t() >= FIRST_MINUTE * (len(series) + 1):
+            series.append((w.t(), time.monotonic() - wall0, {p.name: rss_kib(p.popen.pid) for p in (plant, ctrl)}))
+        return w.t() >= duration and w.ctrl and w.seconds
+
     timeout = (duration if not lockstep else duration / 2) + 300
-    w.wait(lambda: w.t() >= duration and w.ctrl and w.seconds, timeout, f"{duration} s of scenario time")
+    w.wait(sample_rss, timeout, f"{duration} s of scenario time")
     wall = time.monotonic() - wall0
     rss_end = {p.name: rss_kib(p.popen.pid) for p in (plant, ctrl)}
+    # The reference: after the first minute, of scenario time and of wall time. RustDDS keeps a
+    # reliable writer's acknowledged samples until its cache cleaning, every 6 s of wall time, so
+    # with a reliable subscriber a writer holds about 6 s of its samples: in lockstep (~10 kHz) the
+    # first simulated minute is over before that cache has filled once.
+    rss_first = next((r for t, wt, r in series if wt >= FIRST_MINUTE), series[-1][2])
 
     last_p, last_c = w.plant[-1][1], w.ctrl[-1][1]
     # Counters over the whole run (cumulative keys).
@@ -156,7 +168,7 @@ def endurance(launch, tmp_path, duration, lockstep, topics, extra=None):
     last = w.seconds[-1]
     assert all(n == 0 for n in last["nonfinite"].values()), last["nonfinite"]
     return dict(wall_s=wall, events=n_events, states=states, missed=missed, worst_window=worst_window,
-                rss_first=rss_first, rss_end=rss_end, counts=last["counts"], judged=len(judged),
+                rss_first=rss_first, rss_end=rss_end, rss_series=series, counts=last["counts"], judged=len(judged),
                 last_plant=last_p, last_ctrl=last_c)
 
 
@@ -167,6 +179,8 @@ def report(name, f):
           f"window {f['worst_window']:.1f} ‰); q judged at {f['judged']} samples, all in the band; RSS kiB after "
           f"1 min {f['rss_first']}, at the end {f['rss_end']} (growth "
           + ", ".join(f"{k} {100 * v:+.1f} %" for k, v in growth.items()) + f"); received {f['counts']}")
+    print("[endurance] RSS kiB per simulated minute (scenario s, wall s, plant, controller): "
+          + "; ".join(f"{t:.0f} {wt:.0f} {r['plant']} {r['controller']}" for t, wt, r in f["rss_series"]))
     return growth
 
 
