@@ -111,7 +111,27 @@ pub async fn launch(
     mut stop: watch::Receiver<bool>,
 ) -> Result<LaunchResult> {
     let scenario = Scenario::from_params(&params, opts.duration)?;
-    let lockstep = params.plant_settings()?.shared.clock_mode == ClockMode::Lockstep;
+    let shared = params.plant_settings()?.shared;
+    let lockstep = shared.clock_mode == ClockMode::Lockstep;
+    // One process: the smaller of the two nodes' requests, held for the run.
+    let latency = [
+        shared.realtime_cpu_dma_latency,
+        params
+            .controller_settings()?
+            .shared
+            .realtime_cpu_dma_latency,
+    ]
+    .into_iter()
+    .filter(|&us| us >= 0)
+    .min()
+    .unwrap_or(-1);
+    let _cpu_latency = fjr_ros::realtime::request_cpu_latency(latency).and_then(|(guard, line)| {
+        match line {
+            Ok(l) => log::info!("fjr launch: {l}"),
+            Err(l) => log::warn!("fjr launch: {l}"),
+        }
+        guard
+    });
     let ctx = match opts.domain {
         Some(d) => fjr_ros::context::create_context_in_domain(d)?,
         None => fjr_ros::context::create_context()?,

@@ -5,7 +5,7 @@
 //! `ROS_DOMAIN_ID` (with a message naming it, never a panic), 1 for a runtime failure.
 
 use crate::names::NodeIdentity;
-use crate::realtime::Realtime;
+use crate::realtime::{request_cpu_latency, Realtime};
 use crate::ros_args::RosArgs;
 use crate::shell::NodeDecl;
 use fjr_core::config::SharedSettings;
@@ -67,9 +67,20 @@ where
         }
     };
     // The DDS threads start inside the context: on the node's realtime scheduling, if it has one.
-    let realtime = SharedSettings::from_params(&prepared)
+    let shared = SharedSettings::from_params(&prepared).ok();
+    let realtime = shared
+        .as_ref()
         .map(|s| Realtime::new(s.realtime_priority, s.realtime_cpu))
         .unwrap_or_default();
+    // Held until the node ends.
+    let _cpu_latency = shared.and_then(|s| {
+        let (guard, line) = request_cpu_latency(s.realtime_cpu_dma_latency)?;
+        match line {
+            Ok(l) => log::info!("{fqn}: {l}"),
+            Err(l) => log::warn!("{fqn}: {l}"),
+        }
+        guard
+    });
     let (ctx, scheduled) = realtime.for_transport(crate::context::create_context);
     if let Err(e) = scheduled {
         log::warn!(

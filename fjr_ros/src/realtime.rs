@@ -24,6 +24,95 @@
 //! both return the OS error and the node runs on normal scheduling with a warning.
 
 use std::io;
+use std::path::Path;
+
+/// A PM QoS request for CPU wake-up latency, held while this value lives (parameter
+/// `realtime.cpu_dma_latency`).
+///
+/// Linux keeps the smallest latency any process asks for on `/dev/cpu_dma_latency` while it keeps
+/// the file open, and lets no CPU enter an idle state slower to leave than that. At 0 an idle CPU
+/// polls instead of halting. On a virtual machine a halted vCPU exits to the host, and waking it
+/// for a sample costs tens of microseconds: every one of the round trip's six thread hand-offs
+/// pays it when the thread's CPU had gone idle, which at 1 kHz it always has. A polling CPU is
+/// woken by a flag. The price is that idle CPUs spin, for the node's life and for the whole
+/// machine (the request is global), as with `cyclictest`, which makes the same request by default.
+#[derive(Debug)]
+pub struct CpuLatency {
+    _file: std::fs::File,
+    us: u32,
+}
+
+/// Linux's PM QoS device for CPU wake-up latency.
+pub const CPU_DMA_LATENCY: &str = "/dev/cpu_dma_latency";
+
+impl CpuLatency {
+    /// From the parameter: `None` for -1 (leave it), else a request of that many µs.
+    pub fn from_param(us: i64) -> Option<u32> {
+        u32::try_from(us).ok()
+    }
+
+    /// Asks for wake-up latency ≤ `us` µs until the value is dropped. The error names the device
+    /// and the reason (usually: only root may write it).
+    pub fn request(us: u32) -> io::Result<Self> {
+        Self::request_on(Path::new(CPU_DMA_LATENCY), us)
+    }
+
+    fn request_on(path: &Path, us: u32) -> io::Result<Self> {
+        use std::io::Write;
+        let named = |e: io::Error| io::Error::new(e.kind(), format!("{}: {e}", path.display()));
+        let mut file = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map_err(named)?;
+        // The device takes the value as a binary s32 (or a hex string).
+        let value = i32::try_from(us).unwrap_or(i32::MAX);
+        file.write_all(&value.to_ne_bytes()).map_err(named)?;
+        Ok(CpuLatency { _file: file, us })
+    }
+
+    /// The latency asked for \[µs\].
+    pub fn us(&self) -> u32 {
+        self.us
+    }
+
+    /// The machine's effective limit now (the smallest request of any process) \[µs\].
+    pub fn effective() -> io::Result<u32> {
+        let bytes = std::fs::read(CPU_DMA_LATENCY)?;
+        let raw: [u8; 4] = bytes
+            .get(..4)
+            .and_then(|b| b.try_into().ok())
+            .ok_or_else(|| {
+                io::Error::new(io::ErrorKind::InvalidData, "short read of the PM QoS value")
+            })?;
+        Ok(i32::from_ne_bytes(raw).max(0) as u32)
+    }
+}
+
+/// What a node logs about its `realtime.cpu_dma_latency` request: the guard to hold for its life,
+/// and the line to log (INFO when granted, WARN when refused); nothing for -1.
+pub fn request_cpu_latency(param: i64) -> Option<(Option<CpuLatency>, Result<String, String>)> {
+    let us = CpuLatency::from_param(param)?;
+    Some(match CpuLatency::request(us) {
+        Ok(g) => (
+            Some(g),
+            Ok(format!(
+                "realtime.cpu_dma_latency {us}: CPU wake-up latency ≤ {us} µs requested while \
+                 running ({CPU_DMA_LATENCY}){}",
+                if us == 0 {
+                    "; idle CPUs poll instead of halting"
+                } else {
+                    ""
+                }
+            )),
+        ),
+        Err(e) => (
+            None,
+            Err(format!(
+                "realtime.cpu_dma_latency {us}: not granted ({e}); CPUs idle as before"
+            )),
+        ),
+    })
+}
 
 /// The realtime scheduling a node asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -201,6 +290,43 @@ mod tests {
             Realtime::new(50, 0).describe(),
             "realtime.priority 50, realtime.cpu 0"
         );
+    }
+
+    #[test]
+    fn cpu_latency_parameter_and_request() {
+        assert_eq!(CpuLatency::from_param(-1), None);
+        assert_eq!(CpuLatency::from_param(0), Some(0));
+        assert!(request_cpu_latency(-1).is_none());
+        // A file stands in for the device: the request writes one binary s32 and keeps it open.
+        let dir = std::env::temp_dir().join(format!("fjr_pmqos_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("cpu_dma_latency");
+        std::fs::write(&f, b"").unwrap();
+        let g = CpuLatency::request_on(&f, 17).unwrap();
+        assert_eq!(g.us(), 17);
+        assert_eq!(std::fs::read(&f).unwrap(), 17i32.to_ne_bytes());
+        let e = CpuLatency::request_on(&dir.join("missing"), 0).unwrap_err();
+        assert!(e.to_string().contains("missing"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// On the real device: granted (root), the machine's limit is at most what was asked while
+    /// it is held; refused, the message names the device.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn cpu_latency_on_the_device() {
+        if !Path::new(CPU_DMA_LATENCY).exists() {
+            return; // a kernel without PM QoS: nothing to ask
+        }
+        match request_cpu_latency(3) {
+            Some((Some(g), Ok(line))) => {
+                assert!(line.contains("≤ 3 µs"), "{line}");
+                assert!(CpuLatency::effective().unwrap() <= 3);
+                drop(g);
+            }
+            Some((None, Err(line))) => assert!(line.contains(CPU_DMA_LATENCY), "{line}"),
+            other => panic!("unexpected {other:?}"),
+        }
     }
 
     #[cfg(target_os = "linux")]

@@ -22,6 +22,10 @@ PD process and the UDP floor under `taskset -c C chrt -f P` alike (the whole pro
 re-executes itself under `scripts/netns --root` (a plain network namespace keeping root's
 capabilities). Whether the nodes got it is read from their logs (results: realtime_applied).
 
+With --cpu-dma-latency US every node runs with `realtime.cpu_dma_latency:=US` and the bench itself
+holds the same PM QoS request (/dev/cpu_dma_latency, machine-wide) for the whole run, so that the
+rclpy baseline and both floors run on the same idle behaviour of the CPUs (0: idle CPUs poll).
+
 It prints a table and writes JSON (default target/bench/bench.json). Logs of every process go to
 target/bench/logs/<date>/. Every process is stopped with SIGINT and waited for; leftovers are killed
 on the way out. Build first: `cargo build --release -q --bins --examples` (or pass --build).
@@ -462,6 +466,8 @@ class Bench:
             params.setdefault("realtime.priority", self.args.realtime_priority)
         if self.args.cpu >= 0:
             params.setdefault("realtime.cpu", self.args.cpu)
+        if self.args.cpu_dma_latency >= 0:
+            params.setdefault("realtime.cpu_dma_latency", self.args.cpu_dma_latency)
         for k, v in params.items():
             argv += ["-p", f"{k}:={v}"]
         if ns:
@@ -612,8 +618,10 @@ class Bench:
 
     @staticmethod
     def realtime_applied(procs):
-        """False when a node logged that it fell back to normal scheduling."""
-        return not any("normal scheduling" in p.stderr() for p in procs)
+        """False when a node logged that it fell back to normal scheduling or was refused its CPU
+        wake-up latency request."""
+        return not any("normal scheduling" in p.stderr() or "cpu_dma_latency" in p.stderr() and "not granted"
+                       in p.stderr() for p in procs)
 
     def part_lockstep(self):
         sim = self.args.lockstep_sim
@@ -622,7 +630,9 @@ class Bench:
         d = self.logdir / "4a_lockstep_launch"
         d.mkdir(parents=True, exist_ok=True)
         domain = self.next_domain()
-        p = Proc("fjr_launch", [FJR, "launch", "--lockstep", "--duration", sim], self.env(domain), d)
+        latency = (["-p", f"all:realtime.cpu_dma_latency:={self.args.cpu_dma_latency}"]
+                   if self.args.cpu_dma_latency >= 0 else [])
+        p = Proc("fjr_launch", [FJR, "launch", "--lockstep", "--duration", sim, *latency], self.env(domain), d)
         try:
             p.popen.wait(60 + 5 * sim)
         except subprocess.TimeoutExpired:
@@ -838,6 +848,9 @@ def render(report):
              else "loops on normal scheduling")
     cpu = o.get("cpu", -1)
     applied = [r.get("realtime_applied") for r in R.values() if isinstance(r, dict) and "realtime_applied" in r]
+    lat = o.get("cpu_dma_latency", -1)
+    if lat is not None and lat >= 0:
+        sched += f", CPU wake-up latency <= {lat} µs (PM QoS{', idle CPUs poll' if lat == 0 else ''})"
     out.append(f"scheduling: {sched}, {'all on CPU ' + str(cpu) if cpu is not None and cpu >= 0 else 'any CPU'}"
                f"{'' if all(x is not False for x in applied) else ' — NOT APPLIED in some runs (see logs)'}")
     out.append("")
@@ -992,6 +1005,9 @@ def parse_args(argv):
     ap.add_argument("--realtime-priority", type=int, default=0,
                     help="SCHED_FIFO priority of every loop (realtime.priority; 0 = normal scheduling)")
     ap.add_argument("--cpu", type=int, default=-1, help="CPU of every loop (realtime.cpu; -1 = any)")
+    ap.add_argument("--cpu-dma-latency", type=int, default=-1,
+                    help="PM QoS CPU wake-up latency [µs] for every node (realtime.cpu_dma_latency) and the "
+                         "bench itself (/dev/cpu_dma_latency, needs root; -1 = leave it)")
     ap.add_argument("--dds-floor-count", type=int, help="pings of part 3's DDS floor (default 20000; quick 3000)")
     ap.add_argument("--discovery-timeout", type=float, default=30.0,
                     help="seconds to wait for a plant's first command")
@@ -1057,6 +1073,14 @@ def main(argv):
     signal.signal(signal.SIGTERM, on_term)
     signal.signal(signal.SIGHUP, on_term)
     print(f"bench: parts {', '.join(args.part_list)}; logs in {logdir.relative_to(REPO)}", flush=True)
+    pm_qos = None
+    if args.cpu_dma_latency >= 0:
+        try:  # held until the bench exits (the file stays open)
+            pm_qos = open("/dev/cpu_dma_latency", "wb", buffering=0)
+            pm_qos.write(args.cpu_dma_latency.to_bytes(4, sys.byteorder, signed=True))
+        except OSError as e:
+            sys.stderr.write(f"bench: --cpu-dma-latency {args.cpu_dma_latency}: {e}\n")
+            return 2
     t0 = time.monotonic()
     interrupted = False
     try:

@@ -77,6 +77,14 @@ declare_params! {
         realtime_cpu: i64 = "realtime.cpu", -1, Range(-1.0, 1023.0), "", ReadOnly,
             "-1: any CPU. n: pin the node's 1 kHz loop thread and its DDS threads to CPU n (the \
             same n in both nodes keeps the round trip on one CPU, see BENCHMARKS.md).";
+        realtime_cpu_dma_latency: i64 = "realtime.cpu_dma_latency", -1, Range(-1.0, 1_000_000.0),
+            "µs", ReadOnly,
+            "-1: leave it. n ≥ 0: while the node runs, ask Linux for CPU wake-up latency ≤ n µs \
+            (a PM QoS request on /dev/cpu_dma_latency, as cyclictest makes; machine-wide, released \
+            at exit). 0 makes idle CPUs poll instead of halting, so the round trip's thread \
+            hand-offs stop paying for waking a halted CPU (on a VM about half the latency, \
+            BENCHMARKS.md), for CPU time spent polling. Needs write access to the device (root); \
+            without, a warning.";
     }
 }
 

@@ -169,6 +169,7 @@ fn typed_settings_from_defaults_are_the_paper() {
         diagnostics_period: 1.0,
         realtime_priority: 0,
         realtime_cpu: -1,
+        realtime_cpu_dma_latency: -1,
     };
     let p = PlantSettings::from_params(&ParamSet::defaults(PLANT_PARAMS)).unwrap();
     assert_eq!(p.shared, shared);
