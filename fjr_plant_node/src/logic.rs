@@ -115,10 +115,23 @@ pub struct PlantLogic {
     k: u64,
     brake_theta: Vector2<f64>,
     command: Option<(Vector2<f64>, f64)>,
+    offers: Offers,
     wrench: Option<(Vector2<f64>, f64)>,
     counters: Counters,
     owner: Option<Publisher>,
     last_foreign: Option<Publisher>,
+}
+
+/// Whether the controller owes the plant an answer (for the watchdog, see
+/// [`PlantLogic::state_offered`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Offers {
+    /// The loop does not report the states it offers: silence counts from the last command.
+    Untracked,
+    /// Every state offered so far has been answered.
+    Answered,
+    /// The oldest state offered since the last command went out at this time.
+    Since(f64),
 }
 
 /// A command publisher's identity (its DDS participant: the GUID prefix of its writer).
@@ -164,6 +177,7 @@ impl PlantLogic {
             k: 0,
             brake_theta,
             command: None,
+            offers: Offers::Untracked,
             wrench: None,
             counters: Counters::default(),
             owner: None,
@@ -220,6 +234,9 @@ impl PlantLogic {
     pub fn command(&mut self, tau: Vector2<f64>, now: f64) {
         self.counters.commands += 1;
         self.command = Some((tau, now));
+        if self.offers != Offers::Untracked {
+            self.offers = Offers::Answered;
+        }
         if self.phase != Phase::Running {
             // First command (brake release) or the controller is back after a watchdog trip.
             self.phase = Phase::Running;
@@ -303,10 +320,25 @@ impl PlantLogic {
         self.force_at(self.t(), self.injected(now))
     }
 
+    /// A state went out to the controller at `now` (the watchdog's clock). A loop that reports
+    /// its states this way gets a watchdog that counts the controller's silence from the oldest
+    /// state it left unanswered, not from its last command: a plant that was itself held off the
+    /// CPU for a watchdog timeout (a starved simulation; nothing went out meanwhile) has not been
+    /// failed by its controller. A silent controller trips it one period later than before.
+    pub fn state_offered(&mut self, now: f64) {
+        if !matches!(self.offers, Offers::Since(_)) {
+            self.offers = Offers::Since(now);
+        }
+    }
+
     /// Updates the phase for the time `now` (watchdog).
     pub fn check_watchdog(&mut self, now: f64) {
         if self.phase == Phase::Running {
-            if let Some((_, at)) = self.command {
+            let silent_since = match (self.offers, self.command) {
+                (Offers::Untracked, Some((_, at))) | (Offers::Since(at), _) => Some(at),
+                _ => None,
+            };
+            if let Some(at) = silent_since {
                 if now - at > self.settings.watchdog_timeout {
                     self.phase = Phase::Watchdog;
                     self.counters.watchdog_trips += 1;
@@ -452,6 +484,29 @@ mod tests {
         );
         l.command(hold, 0.8);
         assert_eq!(l.step(0.8).phase, Phase::Running);
+    }
+
+    #[test]
+    fn watchdog_counts_from_the_oldest_unanswered_state_when_offers_are_reported() {
+        let mut l = logic();
+        let hold = l.plant().spring_torque();
+        l.state_offered(0.0);
+        l.command(hold, 0.0005);
+        // The plant itself was held off the CPU for 0.2 s: nothing went out, nothing is owed.
+        assert_eq!(l.step(0.2).phase, Phase::Running);
+        l.state_offered(0.2);
+        l.command(hold, 0.2005);
+        // Now the controller falls silent: states go out every period, unanswered.
+        for i in 1..=100 {
+            let now = 0.2 + i as f64 * 1e-3;
+            assert_eq!(l.step(now).phase, Phase::Running, "at {now}");
+            l.state_offered(now);
+        }
+        // 0.1 s after the first unanswered state (0.201 s).
+        assert_eq!(l.step(0.3015).phase, Phase::Watchdog);
+        assert_eq!(l.counters().watchdog_trips, 1);
+        l.command(hold, 0.4);
+        assert_eq!(l.step(0.4).phase, Phase::Running);
     }
 
     #[test]

@@ -75,11 +75,15 @@ impl PlantNode {
             let woke = start.elapsed();
             self.window.period(deadlines.woke(woke));
             let now = woke.as_secs_f64();
+            // An answer that came while this thread was off the CPU is taken before the watchdog
+            // looks.
+            self.take_commands(now);
             let tau = self.step(now);
             // The next deadline is set before the state goes out (see ReadyWait::arm).
             due = start + deadlines.advance();
             self.arm(&mut wait, due);
             self.publish_state(self.stamp(), now, &tau);
+            self.logic.state_offered(now);
             self.maybe_diagnostics(now);
             if let Err(e) = self.dds_alive() {
                 ended = Err(e.into());
@@ -256,6 +260,7 @@ impl PlantNode {
                     }
                     if n > 0 {
                         self.publish_state(self.stamp(), now, &tau);
+                        self.logic.state_offered(now);
                     }
                 }
             }
