@@ -120,6 +120,24 @@ class Proc:
         return self.returncode
 
 
+def poll_until(poll, cond, timeout, what, procs, last_status=lambda: None, interval=0.02):
+    """Calls `poll()` then `cond()` until it holds; fails if one of `procs` exits or after `timeout`
+    s (naming `what` and `last_status()`, e.g. the plant's last /diagnostics values)."""
+    end = time.monotonic() + timeout
+    while True:
+        poll()
+        if cond():
+            return
+        for p in procs:
+            if not p.alive():
+                pytest.fail(f"{p.name} exited ({p.popen.returncode}) while waiting for {what}:\n"
+                            + p.stderr()[-3000:], pytrace=False)
+        if time.monotonic() > end:
+            pytest.fail(f"timed out after {timeout} s waiting for {what}; last plant status: {last_status()}",
+                        pytrace=False)
+        time.sleep(interval)
+
+
 def _filtered(text, limit=6000):
     lines = [l for l in text.splitlines() if "udp_sender" not in l]
     s = "\n".join(lines)

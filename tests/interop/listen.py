@@ -17,7 +17,6 @@ Usage: listen.py TOPIC...   (absolute names; the types are fjr's)
 Not `dynamic_joint_states`: its type, control_msgs/DynamicJointState, has no rclpy wheel here (the
 endurance test records it with `fjr record` instead).
 """
-import json
 import math
 import sys
 import time
@@ -25,11 +24,12 @@ import time
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
+
+from jsonlines import emit, emit_diagnostics, ns, spin
 
 DEFAULT = QoSProfile(depth=10)
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -57,17 +57,7 @@ TOPICS = {
 }
 
 
-def ns(stamp):
-    return stamp.sec * 10**9 + stamp.nanosec
-
-
 def main(topics):
-    out = sys.stdout
-
-    def emit(obj):
-        out.write(json.dumps(obj, separators=(",", ":")) + "\n")
-        out.flush()
-
     rclpy.init()
     node = rclpy.create_node("fjr_endurance_listener")
     counts = {t: 0 for t in topics}
@@ -82,10 +72,7 @@ def main(topics):
             if topic == "/joint_states":
                 last_q[0], last_q[1] = list(m.position), ns(m.header.stamp)
             elif topic == "/diagnostics":
-                for s in m.status:
-                    emit({"k": "diag", "name": s.name, "level": int.from_bytes(s.level, "little")
-                          if isinstance(s.level, bytes) else int(s.level), "msg": s.message,
-                          "stamp": ns(m.header.stamp), "v": {kv.key: kv.value for kv in s.values}})
+                emit_diagnostics(m)
             elif topic == "/fjr/controller/mode":
                 emit({"k": "mode", "mode": m.data, "at": time.time()})
         return cb
@@ -95,16 +82,7 @@ def main(topics):
         node.create_subscription(ty, t, on(t, values), qos)
     node.create_timer(1.0, lambda: emit({"k": "second", "at": time.time(), "counts": counts,
                                           "nonfinite": nonfinite, "q": last_q[0], "q_stamp": last_q[1]}))
-    emit({"k": "ready"})
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
-    try:
-        ex.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(node)
 
 
 if __name__ == "__main__":

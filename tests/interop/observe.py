@@ -14,42 +14,25 @@ script would be) and prints one JSON object per line on stdout, flushed, for the
 It reads what any user's script on the robot's host reads, with rclpy's default QoS (reliable,
 keep-last) and a deep history so a slow moment loses nothing.
 """
-import json
-import sys
 import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+
+from jsonlines import emit, emit_diagnostics, ns, spin
 
 DEEP = QoSProfile(depth=1000)
 LATCHED = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def ns(stamp):
-    return stamp.sec * 10**9 + stamp.nanosec
-
-
 def main():
-    out = sys.stdout
-
-    def emit(obj):
-        out.write(json.dumps(obj, separators=(",", ":")) + "\n")
-        out.flush()
-
     rclpy.init()
     node = rclpy.create_node("fjr_fault_observer")
 
-    def diag(m):
-        for s in m.status:
-            emit({"k": "diag", "name": s.name, "level": int.from_bytes(s.level, "little")
-                  if isinstance(s.level, bytes) else int(s.level), "msg": s.message,
-                  "stamp": ns(m.header.stamp), "v": {kv.key: kv.value for kv in s.values}})
-
-    node.create_subscription(DiagnosticArray, "/diagnostics", diag, DEEP)
+    node.create_subscription(DiagnosticArray, "/diagnostics", emit_diagnostics, DEEP)
     node.create_subscription(
         JointState, "/joint_states",
         lambda m: emit({"k": "q", "stamp": ns(m.header.stamp), "q": list(m.position)}), DEEP)
@@ -63,16 +46,7 @@ def main():
     node.create_subscription(
         String, "/fjr/controller/mode", lambda m: emit({"k": "mode", "mode": m.data, "at": time.monotonic()}),
         LATCHED)
-    emit({"k": "ready"})
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
-    try:
-        ex.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(node)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ import time
 import pytest
 import yaml
 
-from conftest import BIN_DIR, PAPER, Q_D, Proc
+from conftest import BIN_DIR, PAPER, Q_D, Proc, poll_until
 
 PLANT = "fjr_plant_node: simulation loop"
 CONTROLLER = "fjr_controller_node: control loop"
@@ -85,19 +85,8 @@ class Listener:
         return float(self.plant[-1][1]["scenario_time_s"]) if self.plant else -1.0
 
     def wait(self, cond, timeout, what):
-        end = time.monotonic() + timeout
-        while True:
-            self.poll()
-            if cond():
-                return
-            for p in self.procs:
-                if not p.alive():
-                    pytest.fail(f"{p.name} exited ({p.popen.returncode}) while waiting for {what}:\n"
-                                + p.stderr()[-3000:], pytrace=False)
-            if time.monotonic() > end:
-                pytest.fail(f"timed out after {timeout} s waiting for {what}; last plant status: "
-                            f"{self.plant[-1][1] if self.plant else None}", pytrace=False)
-            time.sleep(0.2)
+        poll_until(self.poll, cond, timeout, what, self.procs, lambda: self.plant[-1][1] if self.plant else None,
+                   interval=0.2)
 
     def scenario_q(self):
         """[(scenario t, q1, q2)] of the once-a-second q samples, their stamps mapped to scenario

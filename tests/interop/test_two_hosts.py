@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from conftest import PAPER, Q_D, REGULATION, REPO
+from conftest import PAPER, Q_D, REGULATION, REPO, poll_until
 from twohosts import TwoHosts
 
 OBSERVER = REPO / "tests" / "interop" / "observe.py"
@@ -65,19 +65,7 @@ class Watch:
                 self.ready = True
 
     def wait(self, cond, timeout, what):
-        end = time.monotonic() + timeout
-        while True:
-            self.poll()
-            if cond():
-                return
-            for p in self.procs:
-                if not p.alive():
-                    pytest.fail(f"{p.name} exited ({p.popen.returncode}) while waiting for {what}:\n"
-                                + p.stderr()[-3000:], pytrace=False)
-            if time.monotonic() > end:
-                pytest.fail(f"timed out after {timeout} s waiting for {what}; last plant status: "
-                            f"{self.plant[-1][2] if self.plant else None}", pytrace=False)
-            time.sleep(0.02)
+        poll_until(self.poll, cond, timeout, what, self.procs, lambda: self.plant[-1][2] if self.plant else None)
 
     def t(self):
         """The plant's scenario time in its latest status (-1 before any)."""
