@@ -125,13 +125,7 @@ pub async fn launch(
     .filter(|&us| us >= 0)
     .min()
     .unwrap_or(-1);
-    let _cpu_latency = fjr_ros::realtime::request_cpu_latency(latency).and_then(|(guard, line)| {
-        match line {
-            Ok(l) => log::info!("fjr launch: {l}"),
-            Err(l) => log::warn!("fjr launch: {l}"),
-        }
-        guard
-    });
+    let _cpu_latency = fjr_ros::realtime::hold_cpu_latency(latency, "fjr launch");
     let ctx = match opts.domain {
         Some(d) => fjr_ros::context::create_context_in_domain(d)?,
         None => fjr_ros::context::create_context()?,

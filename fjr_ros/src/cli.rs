@@ -5,7 +5,7 @@
 //! `ROS_DOMAIN_ID` (with a message naming it, never a panic), 1 for a runtime failure.
 
 use crate::names::NodeIdentity;
-use crate::realtime::{request_cpu_latency, Realtime};
+use crate::realtime::{hold_cpu_latency, Realtime};
 use crate::ros_args::RosArgs;
 use crate::shell::NodeDecl;
 use fjr_core::config::SharedSettings;
@@ -73,14 +73,7 @@ where
         .map(|s| Realtime::new(s.realtime_priority, s.realtime_cpu))
         .unwrap_or_default();
     // Held until the node ends.
-    let _cpu_latency = shared.and_then(|s| {
-        let (guard, line) = request_cpu_latency(s.realtime_cpu_dma_latency)?;
-        match line {
-            Ok(l) => log::info!("{fqn}: {l}"),
-            Err(l) => log::warn!("{fqn}: {l}"),
-        }
-        guard
-    });
+    let _cpu_latency = shared.and_then(|s| hold_cpu_latency(s.realtime_cpu_dma_latency, &fqn));
     let (ctx, scheduled) = realtime.for_transport(crate::context::create_context);
     if let Err(e) = scheduled {
         log::warn!(

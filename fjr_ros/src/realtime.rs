@@ -114,6 +114,17 @@ pub fn request_cpu_latency(param: i64) -> Option<(Option<CpuLatency>, Result<Str
     })
 }
 
+/// Makes the `realtime.cpu_dma_latency` request of `who` (a node's name, `fjr launch`) and logs
+/// the outcome; the guard holds it.
+pub fn hold_cpu_latency(param: i64, who: &str) -> Option<CpuLatency> {
+    let (guard, line) = request_cpu_latency(param)?;
+    match line {
+        Ok(l) => log::info!("{who}: {l}"),
+        Err(l) => log::warn!("{who}: {l}"),
+    }
+    guard
+}
+
 /// The realtime scheduling a node asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Realtime {

@@ -963,6 +963,61 @@ def render(report):
     return "\n".join(out)
 
 
+def median_report(reports):
+    """One report whose every number is the median of the same number in `reports` (runs of the
+    same options: same parts, same N and rates); lists are matched by position, other values are
+    the first run's. `runs` lists each run's date and JSON."""
+    def med(values):
+        if all(isinstance(v, bool) for v in values):
+            return all(values)
+        nums = [v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        if nums and len(nums) == len(values):
+            m = statistics.median(nums)
+            return int(m) if all(isinstance(v, int) for v in nums) and m == int(m) else m
+        if all(isinstance(v, dict) for v in values):
+            keys = [k for k in values[0] if all(k in v for v in values)]
+            return {k: med([v[k] for v in values]) for k in keys}
+        if all(isinstance(v, list) for v in values) and len({len(v) for v in values}) == 1:
+            return [med(list(xs)) for xs in zip(*values)]
+        return values[0]
+
+    out = med(reports)
+    out["runs"] = [{"date": r["date"], "git_head": r["machine"].get("git_head"), "json": r.get("_path")}
+                   for r in reports]
+    return out
+
+
+# (label, path into results, key) of the figures whose range over the runs is printed
+RANGES = [
+    ("1 pair median", ("pair",), "median_us"), ("1 pair p99", ("pair",), "p99_us"),
+    ("1 pair missed", ("pair",), "missed_per_mille"),
+    ("2 rclpy median", ("rclpy",), "median_us"), ("2 rclpy missed", ("rclpy",), "missed_per_mille"),
+    ("3 UDP floor median", ("floor", "paced"), "median_us"), ("3 DDS floor median", ("floor", "dds"), "median_us"),
+    ("4a lockstep one process", ("lockstep", "one_process"), "x_real_time"),
+    ("4b lockstep two processes", ("lockstep", "two_processes"), "x_real_time"),
+]
+
+
+def render_ranges(reports):
+    """min–max over the runs of the main figures, and of the worst plant per N and per rate."""
+    def get(r, path, key):
+        for p in path:
+            r = (r or {}).get(p)
+        return None if r is None else r.get(key)
+
+    lines = []
+    for label, path, key in RANGES:
+        vals = [get(r["results"], path, key) for r in reports]
+        if all(isinstance(v, (int, float)) for v in vals):
+            lines.append(f"{label}: {min(vals):.4g}–{max(vals):.4g} ({', '.join(f'{v:.4g}' for v in vals)})")
+    for part, unit_key, unit in (("scale", "pairs", "pairs"), ("rate", "control_rate_hz", "Hz")):
+        runs = [r["results"].get(part, {}).get("runs", []) for r in reports]
+        for xs in zip(*runs):
+            vals = [x["missed_per_mille_max"] for x in xs]
+            lines.append(f"{part} {xs[0][unit_key]:g} {unit}, worst plant missed ‰: {min(vals):.4g}–{max(vals):.4g}")
+    return lines
+
+
 def ratios(R):
     r = {}
     pair, rc, fl = R.get("pair", {}), R.get("rclpy", {}), R.get("floor", {})
@@ -1014,6 +1069,11 @@ def parse_args(argv):
     ap.add_argument("--part-timeout", type=float, help="override every part's timeout [s]")
     ap.add_argument("--domain-base", type=int, default=150, help="first ROS_DOMAIN_ID (one per scenario)")
     ap.add_argument("--build", action="store_true", help="cargo build --release -q --bins --examples first")
+    ap.add_argument("--runs", type=int, default=1,
+                    help="run everything this many times (each run's JSON beside --json as -1, -2, ...), then "
+                         "print and write the medians (--json)")
+    ap.add_argument("--median", type=Path, nargs="+", metavar="JSON",
+                    help="only print the medians of earlier runs' JSON (runs nothing)")
     ap.add_argument("--render", type=Path, metavar="JSON",
                     help="only print the table of an earlier run's JSON (runs nothing)")
     ap.add_argument("--no-reexec", action="store_true",
@@ -1046,6 +1106,9 @@ def main(argv):
     if args.render:
         print(render(json.loads(args.render.read_text())))
         return 0
+    if args.median:
+        print_medians([load_report(p) for p in args.median], None)
+        return 0
     ensure_isolated(argv, args.no_reexec)
     if args.build:
         subprocess.run(["cargo", "build", "--release", "-q", "--bins", "--examples"], cwd=REPO, check=True)
@@ -1059,6 +1122,8 @@ def main(argv):
         sys.stderr.write(f"bench: missing binaries: {', '.join(missing)}\n"
                          f"       build them: cargo build --release -q --bins --examples\n")
         return 2
+    if args.runs > 1:
+        return run_repeated(argv, args)
     date = datetime.datetime.now(datetime.timezone.utc).astimezone()
     logdir = REPO / "target" / "bench" / "logs" / date.strftime("%Y%m%d-%H%M%S")
     logdir.mkdir(parents=True, exist_ok=True)
@@ -1123,6 +1188,42 @@ def main(argv):
     if failed:
         print(f"bench: parts failed: {', '.join(failed)}", file=sys.stderr)
     return 130 if interrupted else (1 if failed else 0)
+
+
+def load_report(path):
+    r = json.loads(Path(path).read_text())
+    r["_path"] = str(path)
+    return r
+
+
+def print_medians(reports, out):
+    m = median_report(reports)
+    print(f"medians of {len(reports)} runs: " + ", ".join(f"{r['date']} ({r['json']})" for r in m["runs"]))
+    print(render(m))
+    print("\nrange over the runs (min–max, then each run):")
+    for line in render_ranges(reports):
+        print("  " + line)
+    if out is not None:
+        out.write_text(json.dumps(m, indent=2, default=str) + "\n")
+        print(f"\njson (medians): {out}")
+
+
+def run_repeated(argv, args):
+    """`--runs N`: this bench N times in a row (already isolated), then the medians."""
+    base = [a for i, a in enumerate(argv) if not (a.startswith("--runs") or a.startswith("--json")
+                                                 or (i > 0 and argv[i - 1] in ("--runs", "--json")))]
+    paths, rc = [], 0
+    for i in range(1, args.runs + 1):
+        path = args.json.with_name(f"{args.json.stem}-{i}{args.json.suffix}")
+        print(f"bench: run {i} of {args.runs} -> {path}", flush=True)
+        cp = subprocess.run([sys.executable, str(Path(__file__).resolve()), *base, "--no-reexec", "--json", str(path)])
+        rc = rc or cp.returncode
+        if cp.returncode == 130:
+            return 130
+        paths.append(path)
+    print()
+    print_medians([load_report(p) for p in paths if p.exists()], args.json)
+    return rc
 
 
 if __name__ == "__main__":

@@ -99,7 +99,9 @@ declare_params! {
         wrench_cmd_timeout: f64 = "wrench_cmd_timeout", 0.5, Positive, "s", Runtime,
             "An injected wrench (fjr/wrench_cmd) holds until this long after its last message, then is zero.";
         watchdog_timeout: f64 = "watchdog.timeout", 0.1, Positive, "s", Runtime,
-            "No torque command for this long (after the first): the plant applies watchdog.action.";
+            "No answer for this long (after the first command) to a state the plant sent, counted \
+            from the oldest unanswered one: the plant applies watchdog.action. A plant itself held \
+            off the CPU sent nothing meanwhile and does not trip.";
         watchdog_action: choice<WatchdogAction> = "watchdog.action",
             WatchdogAction::Brake, OneOf, "", Runtime,
             "Safe action while the controller is silent: `brake` locks the motors where they are \
