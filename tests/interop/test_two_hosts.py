@@ -126,7 +126,11 @@ DDS_THREADS = ("RustDDS Partici", "RustDDS discove")  # as fjr_ros::sentinel nam
 def dds_threads_alive(pid):
     """Whether process `pid` still has each of RustDDS's long-lived threads (from /proc)."""
     names = []
-    for task in os.listdir(f"/proc/{pid}/task"):
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except FileNotFoundError:
+        return False  # it has just exited
+    for task in tasks:
         try:
             with open(f"/proc/{pid}/task/{task}/comm") as f:
                 names.append(f.read())
