@@ -36,6 +36,12 @@ _domains = itertools.count(_base)
 
 SESSION_START = time.monotonic()
 
+# A suite started in the background by a non-interactive shell inherits SIGINT ignored, and every
+# process it starts would too (an ignored signal stays ignored across exec): `ros2 launch` would
+# never hear the SIGINT the tests send it. A handler of our own is reset to the default in children.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
 
 def pytest_sessionfinish(session, exitstatus):
     sys.stderr.write(f"\n[fjr interop] suite run time: {time.monotonic() - SESSION_START:.1f} s\n")
