@@ -159,6 +159,97 @@ pub fn run_with_state(
     None
 }
 
+/// What the link between plant and controller does to the state of one period, for
+/// [`run_over_link`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Link {
+    /// The controller never sees it (and so never answers it): the plant holds its command.
+    Lost,
+    /// Answered with a command that acts this many periods after the state was taken.
+    Delayed(usize),
+}
+
+/// Runs the scenario like [`run`], with a link between plant and controller that loses states and
+/// delays commands as `link(k)` says for the state of period k: the loop as two processes run it,
+/// where a command cannot act before it has arrived.
+///
+/// The plant applies the newest command that has arrived (the answer to the latest state), and
+/// holds it until a newer one arrives; zero torque before the first. The controller integrates
+/// over the states it lost as the node does (`Controller::update_after`). A realtime loop whose
+/// answers arrive within their period is `Delayed(1)`: the plant steps \[tₖ, tₖ₊₁\] with the
+/// answer to state k−1. An answer that takes L seconds acts from the first tick after it,
+/// `Delayed(⌈L/dt⌉)`. `Delayed(0)` for every k is [`run`], bit for bit. Lost periods are recorded
+/// with the last output. No network here can add delay (there is no netem): this is where the
+/// control law's tolerance of delay and loss is measured (docs/RELIABILITY.md, "Delay and loss").
+pub fn run_over_link(
+    sc: &Scenario,
+    mut link: impl FnMut(usize) -> Link,
+    mut record: impl FnMut(&Sample),
+) -> Option<Divergence> {
+    let mut plant = Plant::new(sc.plant.clone());
+    let mut ctrl = Controller::new(sc.controller.clone());
+    let dt = sc.controller.dt;
+    let force = |t: f64| sc.events.force_at(t);
+    // Commands in flight: (period from which it acts, the state it answers, torque).
+    let mut in_flight: std::collections::VecDeque<(usize, usize, Vector2<f64>)> =
+        std::collections::VecDeque::new();
+    let mut held: Option<(usize, Vector2<f64>)> = None;
+    let mut last_out: Option<Output> = None;
+    let mut periods = 1u32;
+    for k in 0..sc.steps() {
+        let t = k as f64 * dt;
+        let x = *plant.state();
+        let f_e = force(t);
+        let m = Measurement {
+            q: x.q,
+            dq: x.dq,
+            theta: x.theta,
+            dtheta: x.dtheta,
+            f_e,
+        };
+        let out = match link(k) {
+            Link::Lost => {
+                periods = periods.saturating_add(1);
+                last_out
+            }
+            Link::Delayed(d) => {
+                let out = ctrl.update_after(&m, periods);
+                periods = 1;
+                in_flight.push_back((k + d, k, out.tau));
+                Some(out)
+            }
+        };
+        last_out = out;
+        if let Some(out) = out {
+            let s = Sample {
+                t,
+                state: x,
+                f_e,
+                out,
+            };
+            record(&s);
+            if let Some(reason) = check_divergence(&s) {
+                return Some(Divergence { t, reason });
+            }
+        }
+        // Whatever has arrived by now; the newest answer wins.
+        in_flight.retain(|&(due, answers, tau)| {
+            let arrived = due <= k;
+            if arrived && held.map_or(true, |(h, _)| answers > h) {
+                held = Some((answers, tau));
+            }
+            !arrived
+        });
+        plant.step(t, dt, &held.map_or(Vector2::zeros(), |h| h.1), &force);
+    }
+    None
+}
+
+/// [`run_over_link`] with every state answered by a command that acts `delay` periods later.
+pub fn run_delayed(sc: &Scenario, delay: usize, record: impl FnMut(&Sample)) -> Option<Divergence> {
+    run_over_link(sc, |_| Link::Delayed(delay), record)
+}
+
 /// Runs the scenario and keeps every sample.
 pub fn run_collect(sc: &Scenario) -> (Vec<Sample>, Option<Divergence>) {
     let mut v = Vec::with_capacity(sc.steps());

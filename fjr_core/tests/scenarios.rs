@@ -4,7 +4,7 @@ use fjr_core::config::ScenarioParams;
 use fjr_core::controller::Mode;
 use fjr_core::metrics::Metrics;
 use fjr_core::params::ParamSources;
-use fjr_core::sim::{self, Sample, Scenario};
+use fjr_core::sim::{self, Link, Sample, Scenario};
 use std::path::PathBuf;
 
 fn config_dir() -> PathBuf {
@@ -327,4 +327,89 @@ fn every_shipped_yaml_parses_for_both_nodes_and_in_a_namespace() {
     let src = ParamSources::from_files(&files[..1]).unwrap();
     let p = ScenarioParams::resolve(&src, "/robot1").unwrap();
     assert_eq!(p.plant.f64s("force_events.start"), &[7.0]);
+}
+
+/// The paper's compliance scenario over a link (`sim::run_over_link`): the worst |q − q_d| from 14 s
+/// to 20 s (5.5 s after the event ends; the paper's run is back in the band by 12.74 s), per joint in
+/// units of its 2 % band.
+fn worst_after_event_in_bands(link: impl FnMut(usize) -> Link) -> f64 {
+    let sc = scenario(&[], &[], 20.0);
+    let (q0, q_d) = (sc.plant.initial.q, sc.controller.q_d);
+    let band = (q_d - q0).abs() * 0.02;
+    let mut worst = 0.0f64;
+    let d = sim::run_over_link(&sc, link, |s| {
+        if s.t >= 14.0 {
+            let e = (s.state.q - q_d).abs().component_div(&band);
+            worst = worst.max(e.max());
+        }
+    });
+    assert!(d.is_none(), "{d:?}");
+    worst
+}
+
+/// A command can only act once it has arrived. With the shipped gains the arm is back in its band
+/// after the push for a sustained delay of up to 3 periods (at 1 kHz: answers within 3 ms); from 4
+/// periods on the stiff motor-side loop (K_θ, the observer's λ_o) rings in a limit cycle bounded by
+/// the torque limit. The plant's `watchdog.latency_warn` (3 ms) puts this limit on its
+/// /diagnostics; docs/RELIABILITY.md ("Delay and loss") has the table.
+#[test]
+fn a_sustained_delay_of_three_periods_is_tolerated_four_is_not() {
+    let sc = scenario(&[], &[], 20.0);
+    let mut exact = Vec::new();
+    sim::run_delayed(&sc, 0, |s| exact.push(*s));
+    let (plain, _) = sim::run_collect(&sc);
+    assert_eq!(exact, plain, "delay 0 is the undelayed loop");
+    let w: Vec<f64> = (0..=8)
+        .map(|d| worst_after_event_in_bands(|_| Link::Delayed(d)))
+        .collect();
+    println!("worst |q - q_d| after the event, in 2 % bands, for delays 0..=8 periods: {w:.2?}");
+    for (d, &x) in w.iter().enumerate().take(4) {
+        assert!(x < 1.0, "delay {d}: {x:.2} bands");
+    }
+    for (d, &x) in w.iter().enumerate().skip(4) {
+        assert!(x > 1.0, "delay {d}: {x:.2} bands");
+    }
+}
+
+/// Lost states (the plant holds its last command, the controller integrates over the gap), answers
+/// otherwise acting one period later as in a realtime loop: `per_mille` of the periods lost in
+/// bursts of `burst`, evenly spaced.
+fn lossy(per_mille: usize, burst: usize) -> impl FnMut(usize) -> Link {
+    let every = burst * 1000 / per_mille;
+    move |k| {
+        if k % every < burst {
+            Link::Lost
+        } else {
+            Link::Delayed(1)
+        }
+    }
+}
+
+/// With the shipped gains the arm is back in its band after the push with 100 ‰ of the periods
+/// lost, in bursts of any length up to the watchdog's 0.1 s; at 200 ‰ in bursts of 10 periods
+/// (every 50 ms) it is not. The plant's `watchdog.missed_warn` (100 ‰) puts this limit on its /diagnostics.
+#[test]
+fn a_tenth_of_the_periods_lost_in_any_burst_is_tolerated_a_fifth_in_bursts_is_not() {
+    let bursts = [1, 2, 5, 10, 20, 50, 100];
+    let tenth: Vec<f64> = bursts
+        .iter()
+        .map(|&b| worst_after_event_in_bands(lossy(100, b)))
+        .collect();
+    let fifth: Vec<f64> = bursts
+        .iter()
+        .map(|&b| worst_after_event_in_bands(lossy(200, b)))
+        .collect();
+    println!(
+        "worst |q - q_d| after the event, in 2 % bands, for bursts of {bursts:?} periods: \
+         100 per mille lost {tenth:.2?}, 200 per mille {fifth:.2?}"
+    );
+    for (b, x) in bursts.iter().zip(&tenth) {
+        assert!(*x < 1.0, "100 per mille in bursts of {b}: {x:.2} bands");
+    }
+    // Periodic bursts of 5-20 periods (every 25-100 ms) excite the arm: out of the band.
+    assert!(
+        fifth[3] > 1.0,
+        "200 per mille in bursts of 10: {:.2} bands",
+        fifth[3]
+    );
 }

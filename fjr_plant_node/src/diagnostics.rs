@@ -95,17 +95,47 @@ pub struct PlantReport<'a> {
     pub foreign_in_window: u64,
     /// Publishers of another message type on the command topics (`fjr_ros::sentinel`).
     pub other_type_publishers: u64,
+    /// `watchdog.latency_warn`: a window's median latency above this is a WARN \[s\].
+    pub latency_warn: f64,
+    /// `watchdog.missed_warn`: a window's missed periods above this are a WARN \[‰\].
+    pub missed_warn: f64,
+    /// The largest change of the applied torque between two periods in the window \[N·m\].
+    pub max_torque_step: f64,
+}
+
+impl PlantReport<'_> {
+    /// The window's median latency \[µs\] when it exceeds `watchdog.latency_warn` while running.
+    fn late_median_us(&self) -> Option<f64> {
+        self.latency
+            .median_us
+            .filter(|&m| self.phase == Phase::Running && m > self.latency_warn * 1e6)
+    }
+
+    /// The window's missed periods \[‰\] when they exceed `watchdog.missed_warn` while running.
+    fn missed_over(&self) -> Option<f64> {
+        Some(self.latency.missed_per_mille())
+            .filter(|&m| self.phase == Phase::Running && m > self.missed_warn)
+    }
+
+    /// Whether the window's answers came too late or too rarely for the control law (the limits
+    /// measured offline: docs/RELIABILITY.md, "Delay and loss").
+    pub fn loop_degraded(&self) -> bool {
+        self.late_median_us().is_some() || self.missed_over().is_some()
+    }
 }
 
 /// The plant's status: OK while running without rejected commands, ERROR in watchdog, WARN
-/// otherwise (braked, commands rejected, or a second publisher's commands ignored in the window).
+/// otherwise (braked, commands rejected, a second publisher's commands ignored in the window, or
+/// answers late or missed: the window's median latency over `watchdog.latency_warn`, its missed
+/// periods over `watchdog.missed_warn`).
 pub fn status(r: &PlantReport<'_>, hardware_id: String) -> DiagnosticStatus {
     let c = &r.counters;
     let level = match r.phase {
         Phase::Running
             if c.rejected_commands == 0
                 && r.foreign_in_window == 0
-                && r.other_type_publishers == 0 =>
+                && r.other_type_publishers == 0
+                && !r.loop_degraded() =>
         {
             DiagnosticStatus::OK
         }
@@ -125,6 +155,19 @@ pub fn status(r: &PlantReport<'_>, hardware_id: String) -> DiagnosticStatus {
             r.other_type_publishers
         );
     }
+    if let Some(m) = r.late_median_us() {
+        message += &format!(
+            "; answers late: median latency {:.1} ms > watchdog.latency_warn {:.1} ms",
+            m * 1e-3,
+            r.latency_warn * 1e3
+        );
+    }
+    if let Some(m) = r.missed_over() {
+        message += &format!(
+            "; answers missed: {m:.0} ‰ of periods > watchdog.missed_warn {:.0} ‰",
+            r.missed_warn
+        );
+    }
     let mut values = vec![
         KeyValue::new("phase", r.phase.as_str()),
         KeyValue::new("clock_mode", r.timing.as_str()),
@@ -140,6 +183,10 @@ pub fn status(r: &PlantReport<'_>, hardware_id: String) -> DiagnosticStatus {
     ];
     values.extend(r.publishers.key_values());
     values.extend(latency_values(&r.latency));
+    values.push(KeyValue::new(
+        "max_torque_step_Nm",
+        format!("{:.3}", r.max_torque_step),
+    ));
     if r.timing == Timing::Lockstep {
         let rtt = r.lockstep.mean_round_trip();
         values.push(KeyValue::new(
@@ -232,6 +279,9 @@ mod tests {
             now: 11.0,
             foreign_in_window: 0,
             other_type_publishers: 0,
+            latency_warn: 0.003,
+            missed_warn: 100.0,
+            max_torque_step: 1.25,
         }
     }
 
@@ -259,6 +309,61 @@ mod tests {
         assert_eq!(value(&s, "latency_median_us"), "151.0");
         assert_eq!(value(&s, "latency_p999_us"), "990.0");
         assert_eq!(value(&s, "latency_max_us"), "1234.5");
+        assert_eq!(value(&s, "max_torque_step_Nm"), "1.250");
+    }
+
+    #[test]
+    fn a_median_latency_over_the_warn_limit_is_a_warn_saying_so() {
+        let (w, ls) = (LoopWindow::default(), Lockstep::default());
+        let mut r = report(Timing::Realtime, Phase::Running, &w, &ls);
+        r.latency.median_us = Some(3000.0);
+        assert_eq!(
+            status(&r, String::new()).level,
+            DiagnosticStatus::OK,
+            "at the limit"
+        );
+        r.latency.median_us = Some(4200.0);
+        let s = status(&r, String::new());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(
+            s.message
+                .ends_with("; answers late: median latency 4.2 ms > watchdog.latency_warn 3.0 ms"),
+            "{}",
+            s.message
+        );
+        // The limit is the parameter's; in watchdog the ERROR stands.
+        r.latency_warn = 0.005;
+        assert_eq!(status(&r, String::new()).level, DiagnosticStatus::OK);
+        r.latency_warn = 0.003;
+        r.phase = Phase::Watchdog;
+        assert_eq!(status(&r, String::new()).level, DiagnosticStatus::ERROR);
+    }
+
+    #[test]
+    fn missed_periods_over_the_warn_limit_are_a_warn_saying_so() {
+        let (w, ls) = (LoopWindow::default(), Lockstep::default());
+        let mut r = report(Timing::Realtime, Phase::Running, &w, &ls);
+        r.latency.missed = 150; // of 1500 judged
+        assert_eq!(
+            status(&r, String::new()).level,
+            DiagnosticStatus::OK,
+            "100 ‰: at the limit"
+        );
+        r.latency.missed = 300;
+        let s = status(&r, String::new());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(
+            s.message
+                .ends_with("; answers missed: 200 ‰ of periods > watchdog.missed_warn 100 ‰"),
+            "{}",
+            s.message
+        );
+        r.latency.median_us = Some(5000.0);
+        let s = status(&r, String::new());
+        assert!(s.message.contains("answers late") && s.message.contains("answers missed"));
+        r.missed_warn = 250.0;
+        r.latency_warn = 0.01;
+        assert_eq!(status(&r, String::new()).level, DiagnosticStatus::OK);
     }
 
     #[test]

@@ -31,6 +31,10 @@ pub struct Settings {
     pub watchdog_timeout: f64,
     /// The watchdog's safe action.
     pub safe_action: SafeAction,
+    /// Median latency of a diagnostics window above which the status warns \[s\].
+    pub latency_warn: f64,
+    /// Missed periods of a diagnostics window above which the status warns \[‰\].
+    pub missed_warn: f64,
 }
 
 impl Settings {
@@ -57,6 +61,8 @@ impl Settings {
             wrench_cmd_timeout: r.wrench_cmd_timeout,
             watchdog_timeout: r.watchdog_timeout,
             safe_action,
+            latency_warn: r.latency_warn,
+            missed_warn: r.missed_warn,
         }
     }
 }
@@ -120,6 +126,10 @@ pub struct PlantLogic {
     counters: Counters,
     owner: Option<Publisher>,
     last_foreign: Option<Publisher>,
+    /// The torque the last step applied, and the largest change between two steps since
+    /// [`PlantLogic::take_max_torque_step`].
+    last_tau: Option<Vector2<f64>>,
+    max_torque_step: f64,
 }
 
 /// Whether the controller owes the plant an answer (for the watchdog, see
@@ -182,6 +192,8 @@ impl PlantLogic {
             counters: Counters::default(),
             owner: None,
             last_foreign: None,
+            last_tau: None,
+            max_torque_step: 0.0,
         }
     }
 
@@ -331,6 +343,14 @@ impl PlantLogic {
         }
     }
 
+    /// The largest change of the applied torque (either joint) between two consecutive steps since
+    /// the last call \[N·m\]; 0 before two steps. A diagnostics window's torque step: what a hand-over
+    /// (watchdog, a new controller, a mode change) did to the motors, period by period, whatever a
+    /// subscriber of motor_states received.
+    pub fn take_max_torque_step(&mut self) -> f64 {
+        std::mem::take(&mut self.max_torque_step)
+    }
+
     /// Updates the phase for the time `now` (watchdog).
     pub fn check_watchdog(&mut self, now: f64) {
         if self.phase == Phase::Running {
@@ -387,6 +407,10 @@ impl PlantLogic {
             self.k += 1;
             self.counters.steps += 1;
         }
+        if let Some(last) = self.last_tau {
+            self.max_torque_step = self.max_torque_step.max((tau - last).amax());
+        }
+        self.last_tau = Some(tau);
         Applied { tau, phase }
     }
 }
@@ -460,6 +484,25 @@ mod tests {
         l.command(Vector2::new(1.0, 2.0), 2.0);
         assert_eq!(l.step(2.0).phase, Phase::Running);
         assert_eq!(l.k(), 1);
+    }
+
+    #[test]
+    fn the_torque_step_is_the_largest_change_between_two_steps_per_window() {
+        let mut l = logic();
+        assert_eq!(l.take_max_torque_step(), 0.0, "nothing applied yet");
+        l.command(Vector2::new(1.0, 2.0), 0.0);
+        l.step(0.0);
+        assert_eq!(l.take_max_torque_step(), 0.0, "one step has no change");
+        l.command(Vector2::new(4.0, 1.0), 0.001);
+        l.step(0.001);
+        l.command(Vector2::new(4.5, 1.0), 0.002);
+        l.step(0.002);
+        assert_eq!(l.take_max_torque_step(), 3.0, "joint 1: 1 -> 4, then 0.5");
+        // A new window starts from the last applied torque, not from nothing.
+        l.command(Vector2::new(4.5, -1.0), 0.003);
+        l.step(0.003);
+        assert_eq!(l.take_max_torque_step(), 2.0);
+        assert_eq!(l.take_max_torque_step(), 0.0);
     }
 
     #[test]

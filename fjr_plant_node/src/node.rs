@@ -392,6 +392,9 @@ impl PlantNode {
             now,
             foreign_in_window: self.logic.counters().foreign_commands - self.foreign_reported,
             other_type_publishers: self.sentinel.as_ref().map_or(0, Sentinel::present),
+            latency_warn: self.logic.settings().latency_warn,
+            missed_warn: self.logic.settings().missed_warn,
+            max_torque_step: self.logic.take_max_torque_step(),
         };
         self.foreign_reported = self.logic.counters().foreign_commands;
         let status = diagnostics::status(&report, self.shell.log().name().to_string());

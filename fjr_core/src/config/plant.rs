@@ -109,6 +109,16 @@ declare_params! {
             `zero_torque` lets the arm go limp.";
         watchdog_damping: vec2 = "watchdog.damping", [5.0, 5.0], NonNegative, "N·m·s/rad", Runtime,
             "Motor damping of the watchdog's damping action.";
+        watchdog_latency_warn: f64 = "watchdog.latency_warn", 0.003, Positive, "s", Runtime,
+            "A diagnostics window whose median state-to-command latency exceeds this is reported \
+            WARN (answers late): a sustained delay beyond what the control law tolerates. The \
+            shipped gains keep the 2 % band with answers acting 3 periods late, not 4 (offline, \
+            docs/RELIABILITY.md, Delay and loss); the watchdog still only trips on silence.";
+        watchdog_missed_warn: f64 = "watchdog.missed_warn", 100.0, Positive, "‰", Runtime,
+            "A diagnostics window with more missed periods than this (per mille: states not answered \
+            before the next one went out) is reported WARN (answers missed). The shipped gains keep \
+            the 2 % band with 100 ‰ lost in bursts of any length up to 0.1 s, not with 200 ‰ in \
+            bursts of 10 periods (offline, docs/RELIABILITY.md, Delay and loss).";
     }
 }
 
@@ -126,6 +136,10 @@ pub struct PlantRuntime {
     pub watchdog_action: WatchdogAction,
     /// Motor damping of [`WatchdogAction::Damping`] \[N·m·s/rad\].
     pub watchdog_damping: Vector2<f64>,
+    /// Median latency of a diagnostics window above which the plant warns \[s\].
+    pub latency_warn: f64,
+    /// Missed periods of a diagnostics window above which the plant warns \[‰\].
+    pub missed_warn: f64,
 }
 
 impl PlantRuntime {
@@ -136,6 +150,8 @@ impl PlantRuntime {
             watchdog_timeout: p.watchdog_timeout,
             watchdog_action: p.watchdog_action,
             watchdog_damping: p.watchdog_damping,
+            latency_warn: p.watchdog_latency_warn,
+            missed_warn: p.watchdog_missed_warn,
         }
     }
 

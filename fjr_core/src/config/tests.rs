@@ -191,6 +191,8 @@ fn typed_settings_from_defaults_are_the_paper() {
             watchdog_timeout: 0.1,
             watchdog_action: WatchdogAction::Brake,
             watchdog_damping: Vector2::new(5.0, 5.0),
+            latency_warn: 0.003,
+            missed_warn: 100.0,
         }
     );
 
