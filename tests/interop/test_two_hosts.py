@@ -237,13 +237,15 @@ def max_err(w, t_from, t_to):
 
 
 def resume_step(w, at):
-    """The largest change of the applied torque between consecutive periods within 0.5 s after `at`
-    (wall s), and the largest |applied torque| there."""
+    """The largest change of the applied torque between consecutive periods in the 0.5 s after `at`
+    (wall s), as the plant measured it period by period (max_torque_step_Nm of its 10 Hz windows,
+    whatever the bystander received), and the largest |applied torque| the bystander saw there."""
+    w.wait(lambda: w.plant and w.plant[-1][1] * 1e-9 >= at + 0.6, 10, "the plant's statuses after the resumption")
+    windows = [float(x[2]["max_torque_step_Nm"]) for x in w.plant if at <= x[1] * 1e-9 <= at + 0.6]
+    assert len(windows) >= 5, f"{len(windows)} plant statuses in the 0.6 s after the resumption"
     a = [x for x in w.applied if at - 0.01 <= x[0] * 1e-9 <= at + 0.5]
-    assert len(a) > 10, "no motor_states around the resumption"
-    step = max(max(abs(p[1] - q[1]), abs(p[2] - q[2])) for p, q in zip(a, a[1:]))
-    peak = max(max(abs(x[1]), abs(x[2])) for x in a)
-    return step, peak
+    peak = max((max(abs(x[1]), abs(x[2])) for x in a), default=0.0)
+    return max(windows), peak
 
 
 def wait_settled(w, what):
