@@ -10,11 +10,12 @@ import json
 import os
 import re
 import signal
+import subprocess
 import time
 
 import pytest
 
-from conftest import PAPER, Q_D, REGULATION, REPO, poll_until
+from conftest import BIN_DIR, PAPER, Q_D, REGULATION, REPO, poll_until
 from twohosts import TwoHosts
 
 OBSERVER = REPO / "tests" / "interop" / "observe.py"
@@ -192,6 +193,39 @@ def test_paper_scenario_across_two_hosts_under_random_loss(launch, net, loss):
     if loss:
         # The loss shows on /diagnostics: periods whose answer did not come.
         assert missed > 0
+
+
+LOCKSTEP_T = 9.0  # through the push (7-8.5 s) and back to vibration suppression
+
+
+def test_lockstep_over_a_lossy_link_reproduces_the_offline_run(launch, net, tmp_path):
+    """In lockstep the plant steps only on the answer to its current state and sends that state
+    again when no answer comes (20 ms); the controller answers a state it has answered before with
+    the same command. So loss slows the run down but cannot change it: across the veth at 5 % loss
+    each way, every joint_states sample the bystander received equals the offline run's (`fjr sim`)
+    at the same period, bit for bit, and the controller answered resent states (the lost commands)."""
+    net.set_loss(5)
+    lockstep = {"clock_mode": "lockstep"}
+    plant, ctrl, w = start_pair(launch, net, plant_params=lockstep, ctrl_params=lockstep)
+    w.wait_t(LOCKSTEP_T, 120, f"lockstep to {LOCKSTEP_T} s over the lossy link")
+    csv = tmp_path / "offline.csv"
+    r = subprocess.run([str(BIN_DIR / "fjr"), "sim", "--params-file", str(PAPER), "--duration",
+                        str(LOCKSTEP_T), "--csv", str(csv)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rows = csv.read_text().splitlines()
+    head = rows[0].split(",")
+    i1, i2 = head.index("q1"), head.index("q2")
+    offline = [(float(x.split(",")[i1]), float(x.split(",")[i2])) for x in rows[1:]]
+    got = {round(stamp * 1e-6): (a, b) for stamp, a, b in w.q}  # stamps are k·dt: k at 1 kHz
+    compared = [k for k in got if k < len(offline)]
+    worst = max(max(abs(got[k][0] - offline[k][0]), abs(got[k][1] - offline[k][1])) for k in compared)
+    repeated = int(w.ctrl[-1][2]["states_repeated"])
+    report("lockstep at 5 % loss", periods_compared=len(compared), worst_abs_diff_rad=f"{worst:.1e}",
+           states_answered_again=repeated, modes=",".join(m for m, _ in w.modes))
+    assert len(compared) >= 0.9 * LOCKSTEP_T * 1000, len(compared)
+    assert worst == 0.0, f"{worst:e}"  # bit for bit: the same core, the same order of operations
+    assert repeated > 0, "no command was lost: the resend path was not exercised"
+    assert "compliance" in [m for m, _ in w.modes]
 
 
 # --- faults during regulation (config/scenarios/regulation.yaml: no force events) ---------------
