@@ -135,13 +135,7 @@ pub fn run_with_state(
         let t = k as f64 * dt;
         let x = *plant.state();
         let f_e = force(t);
-        let m = Measurement {
-            q: x.q,
-            dq: x.dq,
-            theta: x.theta,
-            dtheta: x.dtheta,
-            f_e,
-        };
+        let m = measured(&x, f_e);
         let before = *ctrl.state();
         let out = ctrl.update(&m);
         let s = Sample {
@@ -200,13 +194,7 @@ pub fn run_over_link(
         let t = k as f64 * dt;
         let x = *plant.state();
         let f_e = force(t);
-        let m = Measurement {
-            q: x.q,
-            dq: x.dq,
-            theta: x.theta,
-            dtheta: x.dtheta,
-            f_e,
-        };
+        let m = measured(&x, f_e);
         let out = match link(k) {
             Link::Lost => {
                 periods = periods.saturating_add(1);
@@ -248,6 +236,17 @@ pub fn run_over_link(
 /// [`run_over_link`] with every state answered by a command that acts `delay` periods later.
 pub fn run_delayed(sc: &Scenario, delay: usize, record: impl FnMut(&Sample)) -> Option<Divergence> {
     run_over_link(sc, |_| Link::Delayed(delay), record)
+}
+
+/// What the controller measures of plant state `x` with the tip force `f_e`: all of it.
+fn measured(x: &FjrState, f_e: Vector2<f64>) -> Measurement {
+    Measurement {
+        q: x.q,
+        dq: x.dq,
+        theta: x.theta,
+        dtheta: x.dtheta,
+        f_e,
+    }
 }
 
 /// Runs the scenario and keeps every sample.

@@ -312,31 +312,34 @@ mod tests {
         assert_eq!(value(&s, "max_torque_step_Nm"), "1.250");
     }
 
+    /// Asserts that `r`'s status is a WARN whose message ends with `suffix`.
+    fn assert_warns(r: &PlantReport<'_>, suffix: &str) {
+        let s = status(r, String::new());
+        assert_eq!(s.level, DiagnosticStatus::WARN, "{}", s.message);
+        assert!(s.message.ends_with(suffix), "{}", s.message);
+    }
+
+    fn level_of(r: &PlantReport<'_>) -> u8 {
+        status(r, String::new()).level
+    }
+
     #[test]
     fn a_median_latency_over_the_warn_limit_is_a_warn_saying_so() {
         let (w, ls) = (LoopWindow::default(), Lockstep::default());
         let mut r = report(Timing::Realtime, Phase::Running, &w, &ls);
         r.latency.median_us = Some(3000.0);
-        assert_eq!(
-            status(&r, String::new()).level,
-            DiagnosticStatus::OK,
-            "at the limit"
-        );
+        assert_eq!(level_of(&r), DiagnosticStatus::OK, "at the limit");
         r.latency.median_us = Some(4200.0);
-        let s = status(&r, String::new());
-        assert_eq!(s.level, DiagnosticStatus::WARN);
-        assert!(
-            s.message
-                .ends_with("; answers late: median latency 4.2 ms > watchdog.latency_warn 3.0 ms"),
-            "{}",
-            s.message
+        assert_warns(
+            &r,
+            "; answers late: median latency 4.2 ms > watchdog.latency_warn 3.0 ms",
         );
         // The limit is the parameter's; in watchdog the ERROR stands.
         r.latency_warn = 0.005;
-        assert_eq!(status(&r, String::new()).level, DiagnosticStatus::OK);
+        assert_eq!(level_of(&r), DiagnosticStatus::OK);
         r.latency_warn = 0.003;
         r.phase = Phase::Watchdog;
-        assert_eq!(status(&r, String::new()).level, DiagnosticStatus::ERROR);
+        assert_eq!(level_of(&r), DiagnosticStatus::ERROR);
     }
 
     #[test]
@@ -344,26 +347,18 @@ mod tests {
         let (w, ls) = (LoopWindow::default(), Lockstep::default());
         let mut r = report(Timing::Realtime, Phase::Running, &w, &ls);
         r.latency.missed = 150; // of 1500 judged
-        assert_eq!(
-            status(&r, String::new()).level,
-            DiagnosticStatus::OK,
-            "100 ‰: at the limit"
-        );
+        assert_eq!(level_of(&r), DiagnosticStatus::OK, "100 ‰: at the limit");
         r.latency.missed = 300;
-        let s = status(&r, String::new());
-        assert_eq!(s.level, DiagnosticStatus::WARN);
-        assert!(
-            s.message
-                .ends_with("; answers missed: 200 ‰ of periods > watchdog.missed_warn 100 ‰"),
-            "{}",
-            s.message
+        assert_warns(
+            &r,
+            "; answers missed: 200 ‰ of periods > watchdog.missed_warn 100 ‰",
         );
         r.latency.median_us = Some(5000.0);
         let s = status(&r, String::new());
         assert!(s.message.contains("answers late") && s.message.contains("answers missed"));
         r.missed_warn = 250.0;
         r.latency_warn = 0.01;
-        assert_eq!(status(&r, String::new()).level, DiagnosticStatus::OK);
+        assert_eq!(level_of(&r), DiagnosticStatus::OK);
     }
 
     #[test]
