@@ -67,6 +67,11 @@ struct SimArgs {
     /// Metrics as JSON.
     #[arg(long = "metrics-json")]
     metrics_json: Option<PathBuf>,
+    /// Every command acts this many control periods after the state it answers: 0 at once (as in
+    /// lockstep), 1 a realtime loop answering within its period, ⌈L/dt⌉ for a latency L. Shows
+    /// the delay a gain set tolerates (docs/RELIABILITY.md, "Delay and loss").
+    #[arg(long = "delay-periods", default_value_t = 0)]
+    delay_periods: usize,
 }
 
 #[derive(clap::Args)]

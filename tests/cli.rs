@@ -102,6 +102,51 @@ fn divergence_stops_the_run_with_exit_code_3() {
     assert!(rows > 10 && rows < 12_000, "{rows}");
 }
 
+/// `--delay-periods`: the same scenario with every command acting later. Three periods leave the
+/// paper's run as it was (back in the band after the push); seven make it ring.
+#[test]
+fn sim_delay_periods_shows_what_a_delay_does() {
+    let dir = std::env::temp_dir().join(format!("fjr-sim-delay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // The worst |q2 - q_d2| from 14 s to 16 s, from the CSV.
+    let worst_after_push = |delay: &str| {
+        let csv = dir.join(format!("run{delay}.csv"));
+        let out = fjr(&[
+            "sim",
+            "--duration",
+            "16",
+            "--delay-periods",
+            delay,
+            "--csv",
+            csv.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+        let (t, q2, qd2) = (col("t"), col("q2"), col("qd2"));
+        text.lines()
+            .skip(1)
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .filter(|r| r[t].parse::<f64>().unwrap() >= 14.0)
+            .map(|r| (r[q2].parse::<f64>().unwrap() - r[qd2].parse::<f64>().unwrap()).abs())
+            .fold(0.0, f64::max)
+    };
+    let band = 0.02 * 30f64.to_radians(); // 2 % of joint 2's 30° step
+    let (none, three, seven) = (
+        worst_after_push("0"),
+        worst_after_push("3"),
+        worst_after_push("7"),
+    );
+    assert!(none < band && three < band, "{none} {three}");
+    assert!(seven > 2.0 * band, "{seven}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn sim_writes_csv_metrics_and_plot() {
     let dir = std::env::temp_dir().join(format!("fjr-sim-{}", std::process::id()));

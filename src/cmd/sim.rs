@@ -12,7 +12,8 @@ pub fn run(args: &SimArgs) -> Result<ExitCode> {
     let p = args.params.resolve()?;
     check_duration(args.duration)?;
     let sc = Scenario::from_params(&p, args.duration)?;
-    let (samples, div) = sim::run_collect(&sc);
+    let mut samples = Vec::with_capacity(sc.steps());
+    let div = sim::run_delayed(&sc, args.delay_periods, |s| samples.push(*s));
     let m = sc.metrics(&samples, div.as_ref());
     if let Some(path) = &args.csv {
         output::csv::write(path, &samples, &sc)
@@ -22,8 +23,12 @@ pub fn run(args: &SimArgs) -> Result<ExitCode> {
         output::write_json(path, &m)?;
     }
     if let Some(path) = &args.plot {
+        let delay = match args.delay_periods {
+            0 => String::new(),
+            d => format!(", commands {d} periods late"),
+        };
         let title = format!(
-            "fjr sim {} ({}, {} s)",
+            "fjr sim {} ({}, {} s{delay})",
             args.params.files_label(),
             sc.controller.law.as_str(),
             args.duration
