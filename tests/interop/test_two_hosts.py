@@ -6,6 +6,7 @@ there would read: /joint_states, /diagnostics, fjr/torque_cmd, fjr/controller/mo
 runs fjr_controller_node. Faults: nftables loss on the veth (twohosts.py), signals to the processes.
 Every namespace, veth and nftables table is gone when the test ends, pass or fail (checked).
 """
+import csv
 import json
 import os
 import re
@@ -208,14 +209,12 @@ def test_lockstep_over_a_lossy_link_reproduces_the_offline_run(launch, net, tmp_
     lockstep = {"clock_mode": "lockstep"}
     plant, ctrl, w = start_pair(launch, net, plant_params=lockstep, ctrl_params=lockstep)
     w.wait_t(LOCKSTEP_T, 120, f"lockstep to {LOCKSTEP_T} s over the lossy link")
-    csv = tmp_path / "offline.csv"
+    csv_path = tmp_path / "offline.csv"
     r = subprocess.run([str(BIN_DIR / "fjr"), "sim", "--params-file", str(PAPER), "--duration",
-                        str(LOCKSTEP_T), "--csv", str(csv)], capture_output=True, text=True)
+                        str(LOCKSTEP_T), "--csv", str(csv_path)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    rows = csv.read_text().splitlines()
-    head = rows[0].split(",")
-    i1, i2 = head.index("q1"), head.index("q2")
-    offline = [(float(x.split(",")[i1]), float(x.split(",")[i2])) for x in rows[1:]]
+    with open(csv_path) as f:
+        offline = [(float(r["q1"]), float(r["q2"])) for r in csv.DictReader(f)]
     got = {round(stamp * 1e-6): (a, b) for stamp, a, b in w.q}  # stamps are k·dt: k at 1 kHz
     compared = [k for k in got if k < len(offline)]
     worst = max(max(abs(got[k][0] - offline[k][0]), abs(got[k][1] - offline[k][1])) for k in compared)
