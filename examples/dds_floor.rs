@@ -175,6 +175,8 @@ fn ping(a: &Args) -> anyhow::Result<()> {
     let period = Duration::from_secs_f64(1.0 / a.rate);
     let mut rtts = Vec::with_capacity(a.count);
     let mut lost = 0usize;
+    // Answered after the next deadline, or lost: what the plant counts as a missed period.
+    let mut missed = 0usize;
     let start = Instant::now();
     let mut next = Instant::now() + period;
     for seq in 0..(a.warmup + a.count) as u64 {
@@ -201,6 +203,9 @@ fn ping(a: &Args) -> anyhow::Result<()> {
                 Some(d) => rtts.push(d.as_secs_f64() * 1e6),
                 None => lost += 1,
             }
+            if got.map_or(true, |d| t0 + d > next) {
+                missed += 1;
+            }
         }
     }
     let wall = start.elapsed().as_secs_f64();
@@ -212,7 +217,7 @@ fn ping(a: &Args) -> anyhow::Result<()> {
         std::thread::sleep(Duration::from_millis(200));
     }
     wait.release(&mut e.rx);
-    let r = RoundTrips::of(rtts);
+    let r = RoundTrips::of(rtts, lost, Some(missed));
     println!(
         "dds_floor: {} round trips ({} Hz, {} warm-up pings not counted, {lost} lost; {}) in {wall:.2} s: {}",
         r.count,

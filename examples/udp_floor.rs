@@ -99,6 +99,8 @@ fn client(a: &Args) -> std::io::Result<()> {
     let period = (a.rate > 0.0).then(|| Duration::from_secs_f64(1.0 / a.rate));
     let mut rtts = Vec::with_capacity(a.count);
     let mut lost = 0usize;
+    // Answered after the next deadline, or lost: what the plant counts as a missed period.
+    let mut missed = 0usize;
     let start = Instant::now();
     let mut next = Instant::now();
     let total = a.warmup + a.count;
@@ -135,13 +137,16 @@ fn client(a: &Args) -> std::io::Result<()> {
             } else {
                 lost += 1;
             }
+            if !answered || (period.is_some() && Instant::now() > next) {
+                missed += 1;
+            }
         }
     }
     let wall = start.elapsed().as_secs_f64();
     if a.quit {
         sock.send(b"QUIT")?;
     }
-    let r = RoundTrips::of(rtts);
+    let r = RoundTrips::of(rtts, lost, period.map(|_| missed));
     let rate = if a.rate > 0.0 {
         format!("{} Hz", a.rate)
     } else {

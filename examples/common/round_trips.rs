@@ -1,5 +1,8 @@
 //! Round-trip statistics of the floor examples (`udp_floor`, `dds_floor`): nearest-rank
 //! quantiles, as the plant's latency tracker reports them, a human line and a JSON object.
+//! Paced at a control rate, the floors also count *missed* pings as the plant counts missed
+//! periods: the answer was not back by the next deadline (or never came), so the loop's missed
+//! periods can be set against theirs.
 
 /// Statistics of round-trip times \[µs\] (NaN when there are none).
 pub struct RoundTrips {
@@ -10,6 +13,9 @@ pub struct RoundTrips {
     pub p99: f64,
     pub p999: f64,
     pub max: f64,
+    /// Pings answered after the next pacing deadline, or lost, per mille of all pings (None when
+    /// not paced).
+    pub missed: Option<f64>,
 }
 
 fn quantile(sorted: &[f64], q: f64) -> f64 {
@@ -21,10 +27,15 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
 }
 
 impl RoundTrips {
-    /// From the measured times \[µs\], in any order.
-    pub fn of(mut rtts: Vec<f64>) -> Self {
+    /// From the measured times \[µs\], in any order, the pings that got no answer, and, when
+    /// paced, the pings answered after the next deadline or not at all.
+    pub fn of(mut rtts: Vec<f64>, lost: usize, missed: Option<usize>) -> Self {
         rtts.sort_by(f64::total_cmp);
         let nan = f64::NAN;
+        let pings = rtts.len() + lost;
+        let missed = missed
+            .filter(|_| pings > 0)
+            .map(|m| 1000.0 * m as f64 / pings as f64);
         RoundTrips {
             count: rtts.len(),
             min: rtts.first().copied().unwrap_or(nan),
@@ -33,13 +44,17 @@ impl RoundTrips {
             p99: quantile(&rtts, 0.99),
             p999: quantile(&rtts, 0.999),
             max: rtts.last().copied().unwrap_or(nan),
+            missed,
         }
     }
 
-    /// `min … µs, median … µs, mean … µs, p99 … µs, p99.9 … µs, max … µs`.
+    /// `min … µs, median … µs, mean … µs, p99 … µs, p99.9 … µs, max … µs[, missed … ‰]`.
     pub fn line(&self) -> String {
+        let over = self
+            .missed
+            .map_or(String::new(), |m| format!(", missed {m:.2} ‰"));
         format!(
-            "min {:.1} µs, median {:.1} µs, mean {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs",
+            "min {:.1} µs, median {:.1} µs, mean {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs{over}",
             self.min, self.median, self.mean, self.p99, self.p999, self.max
         )
     }
@@ -54,13 +69,15 @@ impl RoundTrips {
             }
         };
         format!(
-            "\"min_us\": {}, \"median_us\": {}, \"mean_us\": {}, \"p99_us\": {}, \"p999_us\": {}, \"max_us\": {}",
+            "\"min_us\": {}, \"median_us\": {}, \"mean_us\": {}, \"p99_us\": {}, \"p999_us\": {}, \"max_us\": {}, \
+             \"missed_per_mille\": {}",
             num(self.min),
             num(self.median),
             num(self.mean),
             num(self.p99),
             num(self.p999),
-            num(self.max)
+            num(self.max),
+            self.missed.map_or("null".into(), |m| format!("{m:.3}"))
         )
     }
 }

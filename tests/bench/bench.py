@@ -237,6 +237,23 @@ def wait_for_log(procs, pattern, timeout, what):
             time.sleep(0.05)
 
 
+def cpu_seconds(proc):
+    """User + system CPU time [s] the process has used so far (all its threads; /proc), or None."""
+    try:
+        fields = Path(f"/proc/{proc.popen.pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def cpu_cores(procs, before, seconds):
+    """CPU used over `seconds` of wall time, in cores (1.0 = one CPU busy all the time)."""
+    used = [cpu_seconds(p) for p in procs]
+    if seconds <= 0 or any(x is None for x in used + before):
+        return None
+    return sum(u - b for u, b in zip(used, before)) / seconds
+
+
 def sleep_watching(procs, seconds):
     end = time.monotonic() + seconds
     while time.monotonic() < end:
@@ -504,8 +521,13 @@ class Bench:
             wait_for_log(plants, r": running \(t = ", self.args.discovery_timeout + 2 * pairs,
                          "the first torque command")
             t0 = time.monotonic()
+            cpu0 = {p.name: cpu_seconds(p) for p in plants + ctrls}
             sleep_watching(plants + ctrls, duration)
             res["measured_wall_s"] = time.monotonic() - t0
+            # The CPU the pairs took while measured: what N pairs need of the machine's cores.
+            res["cpu_cores"] = {
+                side: cpu_cores(ps, [cpu0[p.name] for p in ps], res["measured_wall_s"])
+                for side, ps in (("plants", plants), ("controllers", ctrls), ("all", plants + ctrls))}
         finally:
             # Plants first (their summary covers the run with the controllers still answering).
             Proc.stop_all(plants)
@@ -855,11 +877,12 @@ def render(report):
                f"{'' if all(x is not False for x in applied) else ' — NOT APPLIED in some runs (see logs)'}")
     out.append("")
     hdr = (f"{'run':<44} {'dur':>6} {'median':>7} {'p99':>7} {'p99.9':>7} {'max':>7} {'missed':>8} "
-           f"{'steady':>7} {'late mean':>9} {'late max':>9} {'loop rate':>16}")
+           f"{'steady':>7} {'late mean':>9} {'late max':>9} {'loop rate':>16} {'CPU':>5}")
     out.append("state -> command latency in the plant's loop [µs] and missed periods [‰] (plant's exit line: the "
                "whole run); steady = missed [‰] in the /diagnostics windows after the first;")
     out.append("plant wake-up lateness after its deadlines [µs] and loop rate [Hz] (min–max over the 1 s windows); "
-               "✗ = a plant missed >= the threshold")
+               "CPU = cores the nodes used (both processes of every pair; 2.00 = both CPUs of this machine);")
+    out.append("✗ = a plant missed >= the threshold")
     out.append(hdr)
     out.append("-" * len(hdr))
 
@@ -870,10 +893,12 @@ def render(report):
         rate = (f"{fmt(r.get('loop_rate_hz_min'), 1)}–{fmt(r.get('loop_rate_hz_max'), 1)}"
                 if r.get("loop_rate_hz_min") is not None else "-")
         q = fmt if r.get("floor") else fmt_q
+        cpu = (r.get("cpu_cores") or {}).get("all")
         out.append(f"{name:<44} {dur:>6} {q(r.get('median_us')):>7} {q(r.get('p99_us')):>7} "
                    f"{q(r.get('p999_us')):>7} {fmt(r.get('max_us')):>7} {fmt(r.get('missed_per_mille'), 2):>8} "
                    f"{fmt(r.get('missed_per_mille_steady'), 2):>7} "
-                   f"{fmt(r.get('mean_lateness_us')):>9} {fmt(r.get('max_lateness_us')):>9} {rate:>16}{mark}")
+                   f"{fmt(r.get('mean_lateness_us')):>9} {fmt(r.get('max_lateness_us')):>9} {rate:>16} "
+                   f"{fmt(cpu, 2):>5}{mark}")
 
     if "pair" in R:
         row("1 fjr plant <-> fjr controller, 1 kHz", R["pair"], f"{o['duration']:g} s")
@@ -884,14 +909,12 @@ def render(report):
         if f.get("ok"):
             for name, key in ((f"3 UDP floor, {f['payload_bytes']} B, paced {o['floor_rate']:g} Hz", "paced"),
                               (f"3 UDP floor, {f['payload_bytes']} B, back to back", "back_to_back")):
-                r = dict(f[key])
-                r["missed_per_mille"] = None
+                r = dict(f[key])  # missed: answered after the next deadline, as the plant counts
                 r["floor"] = True
                 r["lost"] = f[key]["lost"]
                 row(name, r, f"{f[key]['count']}")
             if f.get("dds"):
                 r = dict(f["dds"])
-                r["missed_per_mille"] = None
                 r["floor"] = True
                 row(f"3 DDS floor (RustDDS), paced {o['floor_rate']:g} Hz", r, f"{r['count']}")
             out.append(f"{'':<44} (round trip send -> echo -> recv, two processes; 'dur' = pings; lost: "
@@ -919,6 +942,7 @@ def render(report):
                 "max_lateness_us": max((x["max_lateness_us"] or 0) for x in t) if t else None,
                 "loop_rate_hz_min": min((x["loop_rate_hz_min"] or 0) for x in t) if t else None,
                 "loop_rate_hz_max": max((x["loop_rate_hz_max"] or 0) for x in t) if t else None,
+                "cpu_cores": r.get("cpu_cores"),
             }
             dur = o["scale_duration"] if part == "scale" else o["rate_duration"]
             row(rows.format(r[key]), worst, f"{dur:g} s", "" if r["pass"] else "  ✗")
@@ -993,6 +1017,8 @@ RANGES = [
     ("1 pair missed", ("pair",), "missed_per_mille"),
     ("2 rclpy median", ("rclpy",), "median_us"), ("2 rclpy missed", ("rclpy",), "missed_per_mille"),
     ("3 UDP floor median", ("floor", "paced"), "median_us"), ("3 DDS floor median", ("floor", "dds"), "median_us"),
+    ("3 UDP floor missed", ("floor", "paced"), "missed_per_mille"),
+    ("3 DDS floor missed", ("floor", "dds"), "missed_per_mille"),
     ("4a lockstep one process", ("lockstep", "one_process"), "x_real_time"),
     ("4b lockstep two processes", ("lockstep", "two_processes"), "x_real_time"),
 ]
@@ -1028,6 +1054,7 @@ def ratios(R):
         r["median ours/floor"] = ratio(pair["median_us"], fl["median_us"])
         if fl.get("dds"):
             r["median ours/DDS floor"] = ratio(pair["median_us"], fl["dds"]["median_us"])
+            r["missed ours/DDS floor"] = ratio(pair["missed_per_mille"], fl["dds"].get("missed_per_mille"))
     if rc.get("ok") and fl.get("ok"):
         r["median rclpy/floor"] = ratio(rc["median_us"], fl["median_us"])
     return r
@@ -1063,7 +1090,7 @@ def parse_args(argv):
     ap.add_argument("--cpu-dma-latency", type=int, default=-1,
                     help="PM QoS CPU wake-up latency [µs] for every node (realtime.cpu_dma_latency) and the "
                          "bench itself (/dev/cpu_dma_latency, needs root; -1 = leave it)")
-    ap.add_argument("--dds-floor-count", type=int, help="pings of part 3's DDS floor (default 20000; quick 3000)")
+    ap.add_argument("--dds-floor-count", type=int, help="pings of part 3's DDS floor (default 60000, a minute as part 1; quick 3000)")
     ap.add_argument("--discovery-timeout", type=float, default=30.0,
                     help="seconds to wait for a plant's first command")
     ap.add_argument("--part-timeout", type=float, help="override every part's timeout [s]")
@@ -1082,7 +1109,7 @@ def parse_args(argv):
     q = a.quick
     a.duration = a.duration if a.duration is not None else (5.0 if q else 60.0)
     a.floor_count = a.floor_count if a.floor_count is not None else (3000 if q else 60000)
-    a.dds_floor_count = a.dds_floor_count if a.dds_floor_count is not None else (3000 if q else 20000)
+    a.dds_floor_count = a.dds_floor_count if a.dds_floor_count is not None else (3000 if q else 60000)
     a.scale_duration = a.scale_duration if a.scale_duration is not None else (5.0 if q else 20.0)
     a.rate_duration = a.rate_duration if a.rate_duration is not None else (5.0 if q else 20.0)
     a.scale_n = [int(x) for x in (a.scale_n or ("1,2" if q else "1,2,4,8")).split(",") if x.strip()]
