@@ -271,6 +271,18 @@ impl ControllerLogic {
         ((to - from) as f64 * 1e-9 / dt).round().max(1.0) as u64
     }
 
+    /// The answer loop was itself held off the CPU for `held` s until `now` (it woke that much
+    /// later than it should have). The state stream's silence is counted only over time the
+    /// controller was running: when the whole machine stops (a virtual machine paused by its host,
+    /// both nodes at once), the plant stood still too and its states are not stale for that time.
+    /// A plant that is really gone is still detected one `state_timeout` of the controller's running
+    /// time after its last state.
+    pub fn held_off(&mut self, held: f64, now: f64) {
+        if let Some(at) = &mut self.last_input_at {
+            *at = (*at + held.max(0.0)).min(now);
+        }
+    }
+
     /// Checks for a stale state stream at `now`; returns true when it just became stale.
     pub fn check_stale(&mut self, now: f64) -> bool {
         match self.last_input_at {
@@ -382,6 +394,24 @@ mod tests {
         assert_eq!(a.stamp, 2);
         // Stamp 1 is now older than the answer: completing it does nothing.
         assert!(l.input(1, Part::Motor(z, z), 0.0).is_none());
+    }
+
+    #[test]
+    fn a_controller_held_off_the_cpu_counts_the_plants_silence_only_while_it_ran() {
+        let mut l = ControllerLogic::new(&ParamSet::defaults(CONTROLLER_PARAMS)).unwrap();
+        parts(&mut l, 0, Vector2::zeros(), 0.0).unwrap();
+        // Paused for 0.2 s right after the state: not stale when it runs again.
+        l.held_off(0.2, 0.21);
+        assert!(!l.check_stale(0.21));
+        // The plant stays silent: stale one timeout (0.1 s) of running time after its state.
+        assert!(!l.check_stale(0.30));
+        assert!(l.check_stale(0.311));
+        assert_eq!(l.counters().stale_events, 1);
+        // A hold-off never moves the silence's start past now.
+        let mut m = ControllerLogic::new(&ParamSet::defaults(CONTROLLER_PARAMS)).unwrap();
+        parts(&mut m, 0, Vector2::zeros(), 0.0).unwrap();
+        m.held_off(5.0, 0.05);
+        assert!(m.check_stale(0.151));
     }
 
     #[test]

@@ -271,7 +271,15 @@ impl ControllerNode {
             if let Some(Err(e)) = self.sentinel.as_ref().map(Sentinel::dds_alive) {
                 break Err(e.into());
             }
+            // Woken later than a period after the deadline: this thread was off the CPU, and a
+            // state that was waiting has been taken above; the rest of that time is not the
+            // plant's silence (ControllerLogic::held_off: a paused machine stopped the plant too).
+            let late = Instant::now().saturating_duration_since(next_housekeeping);
             let now = self.now();
+            self.logic.held_off(
+                late.as_secs_f64() - self.logic.settings().controller.dt,
+                now,
+            );
             self.housekeeping(now, &mut next_diag);
             next_housekeeping = (next_housekeeping + HOUSEKEEPING).max(Instant::now());
         };

@@ -343,6 +343,18 @@ impl PlantLogic {
         }
     }
 
+    /// The loop was itself held off the CPU for `held` s (it woke that much later than its period
+    /// allows, and no answer was waiting) until `now`. The controller's silence is counted only
+    /// over time the plant was running: when the whole machine stops (a virtual machine paused by
+    /// its host: both vCPUs, measured every ~120 s for 5–125 ms here, docs/RELIABILITY.md), the
+    /// controller stood still with it and owes nothing for that time. A controller that is really
+    /// gone still trips the watchdog, one timeout of the plant's running time after its last answer.
+    pub fn held_off(&mut self, held: f64, now: f64) {
+        if let Offers::Since(at) = &mut self.offers {
+            *at = (*at + held.max(0.0)).min(now);
+        }
+    }
+
     /// The largest change of the applied torque (either joint) between two consecutive steps since
     /// the last call \[N·m\]; 0 before two steps. A diagnostics window's torque step: what a hand-over
     /// (watchdog, a new controller, a mode change) did to the motors, period by period, whatever a
@@ -550,6 +562,41 @@ mod tests {
         assert_eq!(l.counters().watchdog_trips, 1);
         l.command(hold, 0.4);
         assert_eq!(l.step(0.4).phase, Phase::Running);
+    }
+
+    #[test]
+    fn a_plant_held_off_the_cpu_counts_the_controllers_silence_only_while_it_ran() {
+        let mut l = logic();
+        let hold = l.plant().spring_torque();
+        l.state_offered(0.0);
+        l.command(hold, 0.0005);
+        // State 0.001 goes out, then the whole machine stops for 0.15 s: the plant wakes at 0.152
+        // with no answer waiting (the controller was stopped too).
+        l.state_offered(0.001);
+        l.held_off(0.151 - 0.001, 0.152);
+        assert_eq!(l.step(0.152).phase, Phase::Running);
+        // The controller answers as soon as it runs again.
+        l.command(hold, 0.1523);
+        assert_eq!(l.step(0.153).phase, Phase::Running);
+        // Paused again, and this time the controller does not come back: the watchdog trips a
+        // timeout of the plant's own running time after the unanswered state (0.154 + 0.1, with the
+        // 0.3 s pause left out).
+        l.state_offered(0.154);
+        l.held_off(0.3, 0.455);
+        for i in 0..=98 {
+            let now = 0.455 + i as f64 * 1e-3;
+            assert_eq!(l.step(now).phase, Phase::Running, "at {now}");
+            l.state_offered(now);
+        }
+        assert_eq!(l.step(0.5545).phase, Phase::Watchdog);
+        assert_eq!(l.counters().watchdog_trips, 1);
+        // Without a pause the same silence trips at once; a hold-off never moves the count past now.
+        let mut m = logic();
+        m.state_offered(0.0);
+        m.command(hold, 0.0005);
+        m.state_offered(0.001);
+        m.held_off(5.0, 0.05);
+        assert_eq!(m.step(0.1505).phase, Phase::Watchdog);
     }
 
     #[test]

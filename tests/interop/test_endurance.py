@@ -39,6 +39,8 @@ FIRST_MINUTE = 60.0
 # How far back (scenario s) a degraded loop excuses the arm outside its band: offline the arm is back
 # in the band 4.2 s after the push ends, and a delay's limit cycle dies out as fast once it ends.
 EXCUSE = 10.0
+# A plant loop woken this late [s] after a deadline is reported as a stall.
+STALL = 0.02
 # The user's tools run below the control loop's priority, as on a robot: nice 10 (any user may lower
 # a process's priority). At the same priority on 2 vCPUs, the rclpy listener's ~5000 samples a
 # second took the CPU the 1 kHz loop needed (docs/RELIABILITY.md, Endurance).
@@ -173,6 +175,10 @@ def endurance(launch, tmp_path, duration, lockstep, topics, extra=None, prefix=(
     states = sum(int(v["states_published"]) for v in running)
     missed = sum(int(v["missed_periods"]) for v in running)
     worst_window = max(float(v["missed_per_mille"]) for v in running)
+    # The plant's loop held off its CPU for STALL s or more (a window's worst wake-up after its
+    # deadline): when, by scenario time and by the status's stamp, and for how long [ms].
+    stalls = [(float(v["scenario_time_s"]), stamp, float(v["max_lateness_us"]) / 1e3) for stamp, v, *_ in w.plant
+              if v["phase"] == "running" and float(v.get("max_lateness_us", 0)) >= STALL * 1e6]
     # Every event to compliance and back; the run ends 21.5 s after the last one.
     assert w.modes.count("compliance") == n_events, (w.modes.count("compliance"), n_events)
     assert w.modes[-1] == "vibration_suppression"
@@ -197,7 +203,7 @@ def endurance(launch, tmp_path, duration, lockstep, topics, extra=None, prefix=(
     last = w.seconds[-1]
     assert all(n == 0 for n in last["nonfinite"].values()), last["nonfinite"]
     return dict(wall_s=wall, events=n_events, states=states, missed=missed, worst_window=worst_window, stale=stale,
-                trips=trips, degraded=len(degraded), excused=len(out),
+                trips=trips, degraded=len(degraded), excused=len(out), stalls=stalls,
                 rss_first=rss_first, rss_end=rss_end, rss_series=series, counts=last["counts"], judged=len(judged),
                 last_plant=last_p, last_ctrl=last_c)
 
@@ -211,6 +217,8 @@ def report(name, f):
           f"{f['excused']} outside the band after such a status, the others in it; RSS kiB after "
           f"1 min {f['rss_first']}, at the end {f['rss_end']} (growth "
           + ", ".join(f"{k} {100 * v:+.1f} %" for k, v in growth.items()) + f"); received {f['counts']}")
+    print(f"[endurance] plant loop stalls >= {STALL * 1e3:.0f} ms (scenario s, status stamp s, ms): "
+          + ("; ".join(f"{t:.1f} {st * 1e-9:.1f} {ms:.0f}" for t, st, ms in f["stalls"]) or "none"))
     print("[endurance] RSS kiB per simulated minute (scenario s, wall s, plant, controller): "
           + "; ".join(f"{t:.0f} {wt:.0f} {r['plant']} {r['controller']}" for t, wt, r in f["rss_series"]))
     return growth

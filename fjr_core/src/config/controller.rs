@@ -123,7 +123,9 @@ declare_params! {
             "`dynamic_joint_states`: one control_msgs/DynamicJointState per period (the fast \
             path); `separate_topics`: joint_states + motor_states + fjr/wrench matched by stamp.";
         state_timeout: f64 = "state_timeout", 0.1, Positive, "s", Runtime,
-            "A state older than this (or none for this long) is stale: the controller stops commanding.";
+            "A state older than this (or none for this long, over the time the controller itself \
+            was running: a paused machine stops the plant too) is stale: the controller stops \
+            commanding.";
         ros2_control_enabled: bool = "ros2_control.enabled", false, None, "", ReadOnly,
             "Also publish τ as std_msgs/Float64MultiArray for forward_command_controller.";
         ros2_control_topic: string = "ros2_control.topic",

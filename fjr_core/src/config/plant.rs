@@ -100,8 +100,9 @@ declare_params! {
             "An injected wrench (fjr/wrench_cmd) holds until this long after its last message, then is zero.";
         watchdog_timeout: f64 = "watchdog.timeout", 0.1, Positive, "s", Runtime,
             "No answer for this long (after the first command) to a state the plant sent, counted \
-            from the oldest unanswered one: the plant applies watchdog.action. A plant itself held \
-            off the CPU sent nothing meanwhile and does not trip.";
+            from the oldest unanswered one, over the time the plant itself was running: the plant \
+            applies watchdog.action. A plant held off the CPU (a starved or paused machine, which \
+            stops the controller too) does not count that time.";
         watchdog_action: choice<WatchdogAction> = "watchdog.action",
             WatchdogAction::Brake, OneOf, "", Runtime,
             "Safe action while the controller is silent: `brake` locks the motors where they are \

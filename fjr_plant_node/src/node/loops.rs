@@ -73,11 +73,14 @@ impl PlantNode {
                 std::thread::sleep(left);
             }
             let woke = start.elapsed();
-            self.window.period(deadlines.woke(woke));
+            let late = deadlines.woke(woke);
+            self.window.period(late);
             let now = woke.as_secs_f64();
             // An answer that came while this thread was off the CPU is taken before the watchdog
-            // looks.
+            // looks; if none came, the time off the CPU beyond a period is not the controller's
+            // silence (PlantLogic::held_off: a paused machine stopped the controller too).
             self.take_commands(now);
+            self.logic.held_off(late - self.logic.dt(), now);
             let tau = self.step(now);
             // The next deadline is set before the state goes out (see ReadyWait::arm).
             due = start + deadlines.advance();
