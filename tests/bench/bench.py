@@ -54,8 +54,9 @@ CONTROLLER = RELEASE / "fjr_controller_node"
 FJR = RELEASE / "fjr"
 UDP_FLOOR = RELEASE / "examples" / "udp_floor"
 DDS_FLOOR = RELEASE / "examples" / "dds_floor"
+STALLS = RELEASE / "examples" / "stalls"
 RCLPY_PD = REPO / "tests" / "bench" / "rclpy_pd.py"
-PARTS = ["pair", "rclpy", "floor", "lockstep", "scale", "rate"]
+PARTS = ["pair", "rclpy", "floor", "lockstep", "scale", "rate", "stalls"]
 PART_NUMBERS = {str(i + 1): p for i, p in enumerate(PARTS)}
 
 
@@ -645,6 +646,27 @@ class Bench:
         return not any("normal scheduling" in p.stderr() or "cpu_dma_latency" in p.stderr() and "not granted"
                        in p.stderr() for p in procs)
 
+    def part_stalls(self):
+        """The machine's own floor: examples/stalls, a spinning thread pinned to every CPU, counting
+        the gaps it was not run (interrupts, kernel threads, other processes, a host not running the
+        vCPU) and the moments every CPU stopped at once. Every CPU is busy meanwhile: nothing else runs."""
+        d = self.logdir / "7_stalls"
+        d.mkdir(parents=True, exist_ok=True)
+        secs = self.args.stall_seconds
+        cp = subprocess.run([str(STALLS), "--seconds", str(secs)], capture_output=True, text=True,
+                            timeout=secs + 60, cwd=REPO)
+        (d / "stalls.stdout").write_text(cp.stdout + cp.stderr)
+        if cp.returncode != 0:
+            raise RuntimeError(f"stalls exit {cp.returncode}: {cp.stderr.strip()}")
+        line = next((l for l in cp.stdout.splitlines() if l.startswith("json: ")), None)
+        if line is None:
+            raise RuntimeError(f"stalls: no json line in {cp.stdout!r}")
+        r = json.loads(line[len("json: "):])
+        # Gaps of 1 ms or more, per second, summed over the CPUs: each can cost a 1 kHz loop a period.
+        r["gaps_1ms_per_s"] = sum(c["per_s"]["1"] for c in r["cpus"])
+        r["longest_ms"] = max(c["longest_ms"] for c in r["cpus"])
+        return r
+
     def part_lockstep(self):
         sim = self.args.lockstep_sim
         res = {"sim_s": sim}
@@ -749,10 +771,11 @@ class Bench:
         return {
             "pair": a.duration + start,
             "rclpy": a.duration + start,
-            "floor": 2 * a.floor_count / max(a.floor_rate, 1) + 60,
+            "floor": (2 * a.floor_count + a.dds_floor_count) / max(a.floor_rate, 1) + 90,
             "lockstep": 2 * (60 + 5 * a.lockstep_sim) + a.discovery_timeout,
             "scale": sum(a.scale_duration + start + 5 * n for n in a.scale_n),
             "rate": len(a.rates) * (a.rate_duration + start),
+            "stalls": a.stall_seconds + 30,
         }[part]
 
     def run(self, part):
@@ -947,6 +970,13 @@ def render(report):
             dur = o["scale_duration"] if part == "scale" else o["rate_duration"]
             row(rows.format(r[key]), worst, f"{dur:g} s", "" if r["pass"] else "  ✗")
     out.append("")
+    if "stalls" in R and R["stalls"].get("ok"):
+        st = R["stalls"]
+        cpus = ", ".join(f"CPU {c['cpu']} {c['per_s']['1']:.2f}/s (longest {c['longest_ms']:.1f} ms)" for c in st["cpus"])
+        out.append(f"7 machine: a spinning thread on every CPU, {st['seconds']:.0f} s — the CPU taken away for >= 1 ms: "
+                   f"{cpus}; every CPU stopped at once (>= 1 ms): {st['pauses']} times, longest "
+                   f"{st['longest_pause_ms']:.1f} ms")
+        out.append("")
     if "scale" in R and R["scale"].get("ok"):
         s = R["scale"]
         per = "; ".join(f"N={r['pairs']}: " + ", ".join(fmt(p["missed_per_mille"], 2)
@@ -1019,6 +1049,8 @@ RANGES = [
     ("3 UDP floor median", ("floor", "paced"), "median_us"), ("3 DDS floor median", ("floor", "dds"), "median_us"),
     ("3 UDP floor missed", ("floor", "paced"), "missed_per_mille"),
     ("3 DDS floor missed", ("floor", "dds"), "missed_per_mille"),
+    ("7 machine gaps >= 1 ms per s", ("stalls",), "gaps_1ms_per_s"),
+    ("7 machine longest gap ms", ("stalls",), "longest_ms"),
     ("4a lockstep one process", ("lockstep", "one_process"), "x_real_time"),
     ("4b lockstep two processes", ("lockstep", "two_processes"), "x_real_time"),
 ]
@@ -1091,6 +1123,8 @@ def parse_args(argv):
                     help="PM QoS CPU wake-up latency [µs] for every node (realtime.cpu_dma_latency) and the "
                          "bench itself (/dev/cpu_dma_latency, needs root; -1 = leave it)")
     ap.add_argument("--dds-floor-count", type=int, help="pings of part 3's DDS floor (default 60000, a minute as part 1; quick 3000)")
+    ap.add_argument("--stall-seconds", type=float,
+                    help="seconds of part 7, the machine's own stalls (default 60; quick 10)")
     ap.add_argument("--discovery-timeout", type=float, default=30.0,
                     help="seconds to wait for a plant's first command")
     ap.add_argument("--part-timeout", type=float, help="override every part's timeout [s]")
@@ -1110,6 +1144,7 @@ def parse_args(argv):
     a.duration = a.duration if a.duration is not None else (5.0 if q else 60.0)
     a.floor_count = a.floor_count if a.floor_count is not None else (3000 if q else 60000)
     a.dds_floor_count = a.dds_floor_count if a.dds_floor_count is not None else (3000 if q else 60000)
+    a.stall_seconds = a.stall_seconds if a.stall_seconds is not None else (10.0 if q else 60.0)
     a.scale_duration = a.scale_duration if a.scale_duration is not None else (5.0 if q else 20.0)
     a.rate_duration = a.rate_duration if a.rate_duration is not None else (5.0 if q else 20.0)
     a.scale_n = [int(x) for x in (a.scale_n or ("1,2" if q else "1,2,4,8")).split(",") if x.strip()]
@@ -1121,7 +1156,7 @@ def parse_args(argv):
             continue
         p = PART_NUMBERS.get(p[0], p) if p[0].isdigit() else p
         if p not in PARTS:
-            ap.error(f"unknown part {p!r} (parts: {', '.join(PARTS)} or 1-6)")
+            ap.error(f"unknown part {p!r} (parts: {', '.join(PARTS)} or 1-{len(PARTS)})")
         if p not in parts:
             parts.append(p)
     a.part_list = parts
@@ -1144,6 +1179,8 @@ def main(argv):
         need.update((UDP_FLOOR, DDS_FLOOR))
     if "lockstep" in args.part_list:
         need.add(FJR)
+    if "stalls" in args.part_list:
+        need.add(STALLS)
     missing = [str(p) for p in sorted(need) if not os.access(p, os.X_OK)]
     if missing:
         sys.stderr.write(f"bench: missing binaries: {', '.join(missing)}\n"

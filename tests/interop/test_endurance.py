@@ -160,25 +160,25 @@ def endurance(launch, tmp_path, duration, lockstep, topics, extra=None, prefix=(
     last_p, last_c = w.plant[-1][1], w.ctrl[-1][1]
     # Counters over the whole run (cumulative keys).
     trips, stale = int(last_p["watchdog_trips"]), int(last_c["stale_events"])
-    if lockstep:
-        assert trips == 0, "a watchdog trip"
-        assert stale == 0, "the controller saw stale states"
-    else:
-        # In realtime under this load the plant's DDS path stalls for ~0.1 s now and then
-        # (docs/RELIABILITY.md, Endurance): the safety layer must then trip and recover at once.
-        # The trips and stale events are counted and reported; that the pair recovered from each
-        # is what is asserted (running again, every event and the band checks below).
-        assert last_p["phase"] == "running" and last_c["mode"] == "vibration_suppression", (last_p, last_c)
+    # The plant's loop held off its CPU for STALL s or more (a window's worst wake-up after its
+    # deadline): when, by scenario time and by the status's stamp, and for how long [ms].
+    stalls = [(float(v["scenario_time_s"]), stamp, float(v["max_lateness_us"]) / 1e3) for stamp, v, *_ in w.plant
+              if v["phase"] == "running" and float(v.get("max_lateness_us", 0)) >= STALL * 1e6]
+    # No watchdog trip and no stale states, in realtime too: with the tools below the loop's
+    # priority nothing starves the pair here, and a machine paused as a whole (this VM's host stops
+    # both vCPUs for 5–125 ms every ~120 s) is not taken for a silent peer (PlantLogic::held_off,
+    # ControllerLogic::held_off; docs/RELIABILITY.md, Endurance).
+    first_trip = next((float(v["scenario_time_s"]) for _, v, *_ in w.plant if int(v["watchdog_trips"]) > 0), None)
+    assert trips == 0, (f"{trips} watchdog trip(s), the first in the window ending at {first_trip} s; plant loop "
+                        f"stalls {stalls}; statuses around it: {around(w, first_trip)}")
+    assert stale == 0, f"the controller saw stale states {stale} time(s); plant loop stalls {stalls}"
+    assert last_p["phase"] == "running" and last_c["mode"] == "vibration_suppression", (last_p, last_c)
     assert last_p["rejected_torque_commands"] == "0" and last_c["rejected_messages"] == "0"
     # The missed periods, counted per window by the plant.
     running = [v for _, v, *_ in w.plant if v["phase"] == "running"]
     states = sum(int(v["states_published"]) for v in running)
     missed = sum(int(v["missed_periods"]) for v in running)
     worst_window = max(float(v["missed_per_mille"]) for v in running)
-    # The plant's loop held off its CPU for STALL s or more (a window's worst wake-up after its
-    # deadline): when, by scenario time and by the status's stamp, and for how long [ms].
-    stalls = [(float(v["scenario_time_s"]), stamp, float(v["max_lateness_us"]) / 1e3) for stamp, v, *_ in w.plant
-              if v["phase"] == "running" and float(v.get("max_lateness_us", 0)) >= STALL * 1e6]
     # Every event to compliance and back; the run ends 21.5 s after the last one.
     assert w.modes.count("compliance") == n_events, (w.modes.count("compliance"), n_events)
     assert w.modes[-1] == "vibration_suppression"
