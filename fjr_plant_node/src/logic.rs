@@ -552,16 +552,21 @@ mod tests {
         l.state_offered(0.2);
         l.command(hold, 0.2005);
         // Now the controller falls silent: states go out every period, unanswered.
-        for i in 1..=100 {
-            let now = 0.2 + i as f64 * 1e-3;
-            assert_eq!(l.step(now).phase, Phase::Running, "at {now}");
-            l.state_offered(now);
-        }
+        unanswered_periods(&mut l, 0.201, 100);
         // 0.1 s after the first unanswered state (0.201 s).
         assert_eq!(l.step(0.3015).phase, Phase::Watchdog);
         assert_eq!(l.counters().watchdog_trips, 1);
         l.command(hold, 0.4);
         assert_eq!(l.step(0.4).phase, Phase::Running);
+    }
+
+    /// `n` periods from `from`, each stepped (still running) and its state offered, none answered.
+    fn unanswered_periods(l: &mut PlantLogic, from: f64, n: usize) {
+        for i in 0..n {
+            let now = from + i as f64 * 1e-3;
+            assert_eq!(l.step(now).phase, Phase::Running, "at {now}");
+            l.state_offered(now);
+        }
     }
 
     #[test]
@@ -583,14 +588,11 @@ mod tests {
         // 0.3 s pause left out).
         l.state_offered(0.154);
         l.held_off(0.3, 0.455);
-        for i in 0..=98 {
-            let now = 0.455 + i as f64 * 1e-3;
-            assert_eq!(l.step(now).phase, Phase::Running, "at {now}");
-            l.state_offered(now);
-        }
+        unanswered_periods(&mut l, 0.455, 99);
         assert_eq!(l.step(0.5545).phase, Phase::Watchdog);
         assert_eq!(l.counters().watchdog_trips, 1);
-        // Without a pause the same silence trips at once; a hold-off never moves the count past now.
+        // A hold-off never moves the silence's start past now: held off 5 s by 0.05, the plant
+        // trips 0.1 s after 0.05.
         let mut m = logic();
         m.state_offered(0.0);
         m.command(hold, 0.0005);

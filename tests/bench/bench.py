@@ -10,11 +10,16 @@ itself under `scripts/netns` when a non-loopback interface is up, or refuses wit
   3 floor     raw UDP round trip of a JointState-sized payload between two processes
               (examples/udp_floor.rs), paced at 1 kHz, and back to back; and the DDS floor: a
               ros2-client/RustDDS round trip of a torque command's JointState between two processes
-              with nothing else on the path (examples/dds_floor.rs), paced at 1 kHz
+              with nothing else on the path (examples/dds_floor.rs), paced at 1 kHz; both count a
+              ping whose echo was not back by the next deadline as missed, as the plant counts periods
   4 lockstep  simulated s per wall s: (a) `fjr launch --lockstep` (one process),
               (b) plant + controller processes with clock_mode:=lockstep, timed on /clock
   5 scale     N robot pairs (-r __ns:=/robotK) in one domain, realtime 1 kHz
   6 rate      control_rate 1, 2, 4 kHz, one pair
+  7 stalls    the machine itself (examples/stalls.rs): a thread spinning on every CPU counts the gaps
+              of >= 1 ms it was not run and the moments every CPU stopped at once
+
+The realtime parts (1, 2, 5, 6) also report the CPU the nodes used (cores, from /proc).
 
 With --realtime-priority P and --cpu C every loop runs as `realtime.priority:=P realtime.cpu:=C`
 (SCHED_FIFO P for the loop threads, the DDS threads on normal scheduling, all on CPU C), the rclpy
@@ -236,6 +241,23 @@ def wait_for_log(procs, pattern, timeout, what):
                                f"{', '.join(p.name for p in pending)}")
         if pending:
             time.sleep(0.05)
+
+
+def run_example(what, argv, out_path, timeout, env=None):
+    """Runs one of the bench's example programs to the end; returns its `json: {...}` line parsed,
+    with its human line (the one starting with `what:`) under "line", and the completed process.
+    Its output goes to `out_path`; a non-zero exit or a missing JSON line is an error."""
+    cp = subprocess.run([str(a) for a in argv], capture_output=True, text=True, env=env, timeout=timeout,
+                        cwd=REPO)
+    out_path.write_text(cp.stdout + cp.stderr)
+    if cp.returncode != 0:
+        raise RuntimeError(f"{what} exit {cp.returncode}: {cp.stderr.strip()}")
+    line = next((l for l in cp.stdout.splitlines() if l.startswith("json: ")), None)
+    if line is None:
+        raise RuntimeError(f"{what}: no json line in {cp.stdout!r}")
+    r = json.loads(line[len("json: "):])
+    r["line"] = next((l for l in cp.stdout.splitlines() if l.startswith(what.split()[0] + ":")), "")
+    return r, cp
 
 
 def cpu_seconds(proc):
@@ -586,16 +608,8 @@ class Bench:
                 timeout = (count / rate if rate > 0 else count * 0.01) + 60
                 argv = self.scheduled([UDP_FLOOR, "client", "--server", addr, "--size", size, "--count", count,
                                        "--rate", rate])
-                cp = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=timeout, cwd=REPO)
-                (d / f"client_{name}.stdout").write_text(cp.stdout + cp.stderr)
-                if cp.returncode != 0:
-                    raise RuntimeError(f"udp_floor client ({name}) exit {cp.returncode}: {cp.stderr.strip()}")
-                line = next((l for l in cp.stdout.splitlines() if l.startswith("json: ")), None)
-                if line is None:
-                    raise RuntimeError(f"udp_floor client ({name}): no json line in {cp.stdout!r}")
-                r = json.loads(line[len("json: "):])
-                r["line"] = next((l for l in cp.stdout.splitlines() if l.startswith("udp_floor:")), "")
-                res[name] = r
+                res[name], _ = run_example(f"udp_floor client ({name})", argv, d / f"client_{name}.stdout",
+                                           timeout)
             subprocess.run([str(UDP_FLOOR), "client", "--server", addr, "--count", "0", "--warmup", "0", "--quit"],
                            capture_output=True, timeout=10)
         finally:
@@ -614,16 +628,8 @@ class Bench:
             wait_for_log([pong], "echoing", 10, "the DDS echo")
             count = self.args.dds_floor_count
             argv = [DDS_FLOOR, "ping", "--count", count, "--rate", self.args.floor_rate, "--quit", *rt]
-            cp = subprocess.run([str(a) for a in argv], capture_output=True, text=True, env=env,
-                                timeout=count / self.args.floor_rate + 90, cwd=REPO)
-            (d / "dds_ping.stdout").write_text(cp.stdout + cp.stderr)
-            if cp.returncode != 0:
-                raise RuntimeError(f"dds_floor ping exit {cp.returncode}: {cp.stderr.strip()}")
-            line = next((l for l in cp.stdout.splitlines() if l.startswith("json: ")), None)
-            if line is None:
-                raise RuntimeError(f"dds_floor ping: no json line in {cp.stdout!r}")
-            r = json.loads(line[len("json: "):])
-            r["line"] = next((l for l in cp.stdout.splitlines() if l.startswith("dds_floor:")), "")
+            r, cp = run_example("dds_floor ping", argv, d / "dds_ping.stdout", count / self.args.floor_rate + 90,
+                                env=env)
             r["realtime_applied"] = "normal scheduling" not in cp.stderr + pong.stderr()
             return r
         finally:
@@ -653,15 +659,7 @@ class Bench:
         d = self.logdir / "7_stalls"
         d.mkdir(parents=True, exist_ok=True)
         secs = self.args.stall_seconds
-        cp = subprocess.run([str(STALLS), "--seconds", str(secs)], capture_output=True, text=True,
-                            timeout=secs + 60, cwd=REPO)
-        (d / "stalls.stdout").write_text(cp.stdout + cp.stderr)
-        if cp.returncode != 0:
-            raise RuntimeError(f"stalls exit {cp.returncode}: {cp.stderr.strip()}")
-        line = next((l for l in cp.stdout.splitlines() if l.startswith("json: ")), None)
-        if line is None:
-            raise RuntimeError(f"stalls: no json line in {cp.stdout!r}")
-        r = json.loads(line[len("json: "):])
+        r, _ = run_example("stalls", [STALLS, "--seconds", secs], d / "stalls.stdout", secs + 60)
         # Gaps of 1 ms or more, per second, summed over the CPUs: each can cost a 1 kHz loop a period.
         r["gaps_1ms_per_s"] = sum(c["per_s"]["1"] for c in r["cpus"])
         r["longest_ms"] = max(c["longest_ms"] for c in r["cpus"])

@@ -4,10 +4,10 @@
   a user's rclpy listener (rclpy default QoS, as `ros2 topic echo`) on every fjr topic, and `fjr
   record` on `dynamic_joint_states` (no control_msgs wheel exists for rclpy), both at nice 10 as a
   user's tools on a robot. Every event to compliance and back, the arm back in the 2 % band after each
-  one unless the plant's /diagnostics said its loop was degraded just before, memory flat; missed
-  periods, watchdog trips and the controller's stale events counted and reported (the issue asks for
-  no trip: met in the last run, not asserted, see docs/RELIABILITY.md). Runs in the README's test
-  command.
+  one unless the plant's /diagnostics said its loop was degraded just before, memory flat, no
+  watchdog trip and no stale states (a machine paused as a whole is not a silent peer:
+  docs/RELIABILITY.md, Endurance); missed periods and the plant loop's stalls counted and reported.
+  Runs in the README's test command.
 - `test_soak_one_hour_lockstep`: one hour of simulated time in lockstep (120 events), the same checks,
   no watchdog trip, no stale states, and memory flat: RSS of each node at the end within 10 % of that after the first minute (of
   simulated time and of wall time: see `endurance`).
