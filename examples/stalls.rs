@@ -123,23 +123,18 @@ fn main() -> ExitCode {
             .collect();
         let longest = gaps.iter().map(ms).fold(0.0, f64::max);
         let lost = gaps.iter().map(ms).sum::<f64>() / wall;
+        // The rate of each bin, written by `f(threshold, rate)`, comma-separated.
+        let per_bin = |f: &dyn Fn(f64, f64) -> String| {
+            let items: Vec<String> = BINS_MS.iter().zip(&rates).map(|(&b, &r)| f(b, r)).collect();
+            items.join(", ")
+        };
         println!(
             "stalls: CPU {cpu}: gaps per second ≥ {}; longest {longest:.1} ms; {lost:.2} ms lost per second",
-            BINS_MS
-                .iter()
-                .zip(&rates)
-                .map(|(b, r)| format!("{b} ms: {r:.2}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            per_bin(&|b, r| format!("{b} ms: {r:.2}"))
         );
         json.push(format!(
             "{{\"cpu\": {cpu}, \"per_s\": {{{}}}, \"longest_ms\": {longest:.3}, \"lost_ms_per_s\": {lost:.3}}}",
-            BINS_MS
-                .iter()
-                .zip(&rates)
-                .map(|(b, r)| format!("\"{b}\": {r:.3}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            per_bin(&|b, r| format!("\"{b}\": {r:.3}"))
         ));
     }
     let pauses: Vec<f64> = all_stopped(&per_cpu)

@@ -50,11 +50,11 @@ impl RoundTrips {
 
     /// `min … µs, median … µs, mean … µs, p99 … µs, p99.9 … µs, max … µs[, missed … ‰]`.
     pub fn line(&self) -> String {
-        let over = self
+        let missed = self
             .missed
             .map_or(String::new(), |m| format!(", missed {m:.2} ‰"));
         format!(
-            "min {:.1} µs, median {:.1} µs, mean {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs{over}",
+            "min {:.1} µs, median {:.1} µs, mean {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs{missed}",
             self.min, self.median, self.mean, self.p99, self.p999, self.max
         )
     }
