@@ -10,3 +10,5 @@
 pub mod diagnostics;
 pub mod logic;
 pub mod node;
+pub mod port;
+pub mod run;

@@ -13,4 +13,6 @@ pub mod diagnostics;
 pub mod latency;
 pub mod logic;
 pub mod node;
+pub mod port;
+pub mod run;
 pub mod schedule;

@@ -11,6 +11,7 @@
 //! | [`node_params`] | a node's parameters: resolved from the command line, live while it runs |
 //! | [`param_server`] | the six parameter services and `/parameter_events`, with full descriptors (no spinner) |
 //! | [`params_bridge`] | core `ParamValue` ↔ ros2-client `ParameterValue` |
+//! | [`port`] | what a node's loop needs (clock, inputs, outputs, parameters, log) as traits; the in-memory base with a manual clock |
 //! | [`shell`] | the node shell both nodes share: declaration, parameters, `/diagnostics`, start/shutdown |
 //! | [`resilient`] | publishers that replace their writer when a stuck reader stalls it (RustDDS) |
 //! | [`realtime`] | SCHED_FIFO priority and CPU of a node's loop and DDS threads |
@@ -51,6 +52,7 @@ pub mod names;
 pub mod node_params;
 pub mod param_server;
 pub mod params_bridge;
+pub mod port;
 pub mod realtime;
 pub mod resilient;
 pub mod ros_args;

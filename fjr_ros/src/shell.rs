@@ -18,14 +18,20 @@ use crate::logging::NodeLog;
 use crate::names::NodeIdentity;
 use crate::node_params::{self, Check, LiveParams};
 use crate::param_server::{self, ParamServer, ParamStore, ServingHandle};
+use crate::port::{BasePort, Level, Wake};
+use crate::realtime::Realtime;
 use crate::resilient::{PublisherHealth, Repair, ResilientPublisher};
 use crate::ros_args::RosArgs;
+use crate::sentinel::{DdsEnded, Sentinel, Watched};
 use crate::topics::TopicError;
+use crate::wait::ReadyWait;
 use anyhow::Context as _;
 use fjr_core::params::{ParamError, ParamSet, ParamSpec};
 use fjr_msgs::{DiagnosticArray, DiagnosticStatus, Header, Time};
 use ros2_client::{Context, Node, Subscription};
 use std::sync::mpsc;
+use std::time::{Duration, Instant};
+use tokio::sync::watch;
 
 /// What a node declares about itself: its default name and its parameters.
 #[derive(Clone, Copy)]
@@ -186,5 +192,177 @@ impl NodeShell {
             s.stop().await;
         }
         self.param_server = None;
+    }
+}
+
+/// The DDS half of both nodes' ports ([`BasePort`]): the shell, the sentinel, the wait on the
+/// node's subscriptions and a deadline, the loop's clock, the stop request, realtime scheduling.
+/// A node's DDS port holds its endpoints, declared before this field (they drop first), and
+/// registers the subscriptions its loop waits on ([`DdsBase::register`]).
+pub struct DdsBase {
+    sentinel: Option<Sentinel>,
+    wait: Result<ReadyWait, String>,
+    started: Instant,
+    stop: Option<watch::Receiver<bool>>,
+    realtime: Realtime,
+    shell: NodeShell,
+}
+
+impl DdsBase {
+    /// The base of a node on `ctx`: its `shell`, a sentinel watching `watched` (the node's inputs,
+    /// `what` in the warning when it cannot), its loop's scheduling `realtime`.
+    pub fn new(
+        ctx: &Context,
+        shell: NodeShell,
+        watched: Vec<Watched>,
+        what: &str,
+        realtime: Realtime,
+    ) -> Self {
+        let sentinel = Sentinel::spawn(ctx, watched, shell.log().clone())
+            .map_err(|e| {
+                shell.log().warn(format_args!(
+                    "not watching the {what} for publishers of another type ({e})"
+                ))
+            })
+            .ok();
+        Self {
+            sentinel,
+            wait: ReadyWait::new().map_err(|e| e.to_string()),
+            started: Instant::now(),
+            stop: None,
+            realtime,
+            shell,
+        }
+    }
+
+    /// The node's shell.
+    pub fn shell(&self) -> &NodeShell {
+        &self.shell
+    }
+
+    /// The node's shell, mutably (endpoints, repair).
+    pub fn shell_mut(&mut self) -> &mut NodeShell {
+        &mut self.shell
+    }
+
+    /// Wakes [`DdsBase::wait`] for `source`'s samples. If that fails the loop takes its inputs at
+    /// its deadlines (logged once).
+    pub fn register(&mut self, source: &mut impl mio::event::Source, index: usize) {
+        if let Ok(w) = &mut self.wait {
+            if let Err(e) = w.register(source, index) {
+                self.wait = Err(e.to_string());
+            }
+        }
+    }
+
+    /// Starts the node: parameter services served (on the current tokio runtime), the loop's
+    /// clock at zero, `stop` watched.
+    pub fn start(&mut self, stop: watch::Receiver<bool>) {
+        self.shell.start();
+        self.stop = Some(stop);
+        self.started = Instant::now();
+    }
+
+    /// Stops the parameter services (see [`NodeShell::stop_services`]).
+    pub async fn stop_services(&mut self) {
+        self.shell.stop_services().await;
+    }
+
+    /// Waits for a registered subscription's sample or the deadline `until` (from the loop's
+    /// start); never returns [`Wake::Due`] before it.
+    pub fn wait(&mut self, until: Duration) -> Wake {
+        let deadline = self.started + until;
+        if let Ok(w) = &mut self.wait {
+            match w.until_done(deadline, |_| true) {
+                Ok(true) => return Wake::Ready,
+                Ok(false) => {}
+                Err(e) => self.wait = Err(e.to_string()),
+            }
+        }
+        if let Err(e) = &mut self.wait {
+            if !e.is_empty() {
+                self.shell.log().warn(format_args!(
+                    "cannot wait for samples and a deadline at once ({e}): inputs are taken at \
+                     the deadlines from now"
+                ));
+                e.clear(); // said once
+            }
+        }
+        if let Some(left) = deadline.checked_duration_since(Instant::now()) {
+            std::thread::sleep(left);
+        }
+        Wake::Due
+    }
+}
+
+impl BasePort for DdsBase {
+    fn now(&self) -> Duration {
+        self.started.elapsed()
+    }
+
+    fn wall_stamp(&self) -> Time {
+        Time::now()
+    }
+
+    fn arm(&mut self, until: Duration) {
+        if let Ok(w) = &mut self.wait {
+            if let Err(e) = w.arm(self.started + until) {
+                self.wait = Err(e.to_string());
+            }
+        }
+    }
+
+    fn stopped(&self) -> bool {
+        self.stop.as_ref().is_some_and(|s| *s.borrow())
+    }
+
+    fn alive(&self) -> Result<(), DdsEnded> {
+        self.sentinel.as_ref().map_or(Ok(()), Sentinel::dds_alive)
+    }
+
+    fn param_changes(&mut self) -> Option<ParamSet> {
+        self.shell.param_changes()
+    }
+
+    fn publish_diagnostics(&mut self, sim_time: Option<Time>, status: DiagnosticStatus) {
+        self.shell.publish_diagnostics(sim_time, status)
+    }
+
+    fn other_type_publishers(&self) -> u64 {
+        self.sentinel.as_ref().map_or(0, Sentinel::present)
+    }
+
+    fn log(&self, level: Level, msg: std::fmt::Arguments<'_>) {
+        let log = self.shell.log();
+        match level {
+            Level::Info => log.info(msg),
+            Level::Warn => log.warn(msg),
+            Level::Error => log.error(msg),
+        }
+    }
+
+    fn name(&self) -> &str {
+        self.shell.log().name()
+    }
+
+    fn enter_loop(&mut self, what: &str) {
+        reduce_timer_slack();
+        if let Err(e) = self.realtime.enter_loop() {
+            self.shell.log().warn(format_args!(
+                "{}: {what} on normal scheduling ({e})",
+                self.realtime.describe()
+            ));
+        }
+    }
+}
+
+/// Linux lets a sleeping thread wake up to 50 µs late by default ("timer slack"), which at 1 kHz is
+/// 5 % of the period on every tick; a loop thread asks for 1 ns. Best effort: failure leaves the
+/// default, visible as lateness in /diagnostics.
+fn reduce_timer_slack() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: PR_SET_TIMERSLACK takes an integer argument and affects only the calling thread.
+    unsafe {
+        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
     }
 }

@@ -79,11 +79,26 @@ impl ClockFollower {
         self.latest
     }
 
-    /// Waits for the next `/clock` sample and returns its time.
-    pub async fn next(&mut self) -> Result<Time, ros2_client::ReadError> {
-        let (c, _) = self.subscription.async_take().await?;
-        self.latest = Some(c.clock);
-        Ok(c.clock)
+    /// Takes the next pending `/clock` sample without blocking and returns its time (it becomes
+    /// [`ClockFollower::latest`]); None when there is none. Read errors are skipped, as in
+    /// [`ClockFollower::poll`].
+    pub fn take_next(&mut self) -> Option<Time> {
+        match self.subscription.take() {
+            Ok(Some((c, _))) => {
+                self.latest = Some(c.clock);
+                Some(c.clock)
+            }
+            Ok(None) => None,
+            Err(e) => {
+                log::warn!("/clock read error: {e:?}");
+                None
+            }
+        }
+    }
+
+    /// The subscription, to wait on it ([`crate::shell::DdsBase::register`]).
+    pub fn subscription_mut(&mut self) -> &mut Subscription<Clock> {
+        &mut self.subscription
     }
 
     /// The newest time seen, without taking new samples.

@@ -150,3 +150,18 @@ pub fn take_all<M: 'static + DeserializeOwned, T, E: std::fmt::Display>(
         on(r);
     }
 }
+
+/// The next pending sample of `sub` as a loop's port hands it on: the message with its publisher
+/// ([`publisher_of`]), or why it could not be read; None when there is none.
+pub fn received<M: 'static + DeserializeOwned>(
+    sub: &Subscription<M>,
+) -> Option<crate::port::Received<M>> {
+    match sub.take() {
+        Ok(None) => None,
+        Ok(Some((m, info))) => Some(crate::port::Received::ok(m, publisher_of(&info))),
+        Err(e) => Some(crate::port::Received {
+            msg: Err(format!("unreadable sample: {e:?}")),
+            publisher: 0,
+        }),
+    }
+}
