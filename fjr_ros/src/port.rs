@@ -144,30 +144,24 @@ pub trait NodePort {
     }
 }
 
-/// When the next `/diagnostics` status is due: every `period` of the loop's clock, the first at
-/// once.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// When the next `/diagnostics` status is due: the first at once, then `period` of the loop's
+/// clock after the last (a runtime change of the period applies at once).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Cadence {
-    next: f64,
-}
-
-impl Default for Cadence {
-    fn default() -> Self {
-        Self::new()
-    }
+    last: Option<f64>,
 }
 
 impl Cadence {
     /// The first status is due at once.
     pub fn new() -> Self {
-        Self { next: 0.0 }
+        Self::default()
     }
 
-    /// True (and the next one scheduled `period` later) when a status is due at `now` \[s\].
+    /// True (and counted as published) when a status is due at `now` \[s\].
     pub fn due(&mut self, now: f64, period: f64) -> bool {
-        let due = now >= self.next;
+        let due = self.last.map_or(true, |last| now >= last + period);
         if due {
-            self.next = now + period;
+            self.last = Some(now);
         }
         due
     }
@@ -377,6 +371,8 @@ mod tests {
         assert!(!c.due(0.5, 1.0));
         assert!(c.due(1.0, 1.0));
         assert!(!c.due(1.9, 1.0));
+        // A shorter period applies at once.
+        assert!(c.due(1.2, 0.1));
     }
 
     #[test]
