@@ -3,39 +3,13 @@
 use crate::logic::Counters;
 use fjr_core::config::CONTROLLER_NODE;
 use fjr_core::controller::Mode;
-use fjr_core::metrics::Mean;
+use fjr_core::window::Windowed;
 use fjr_msgs::{DiagnosticStatus, KeyValue};
+use fjr_ros::port::other_type_note;
 use fjr_ros::resilient::PublisherHealth;
 
-/// Time spent publishing one answer, over the node's life (mean) and one window (max).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct PublishTimes {
-    all: Mean,
-    window_max: f64,
-}
-
-impl PublishTimes {
-    /// One answer took `secs` to publish.
-    pub fn record(&mut self, secs: f64) {
-        self.all.add(secs);
-        self.window_max = self.window_max.max(secs);
-    }
-
-    /// Mean over every answer \[s\] (0 before the first).
-    pub fn mean(&self) -> f64 {
-        self.all.mean()
-    }
-
-    /// Largest since the last [`PublishTimes::new_window`] \[s\].
-    pub fn window_max(&self) -> f64 {
-        self.window_max
-    }
-
-    /// Starts a new window for the maximum.
-    pub fn new_window(&mut self) {
-        self.window_max = 0.0;
-    }
-}
+/// How long answers took to publish: the mean over the run, the largest of the window.
+pub type PublishTimes = Windowed;
 
 /// Everything one controller status reports.
 #[derive(Debug, Clone, Copy)]
@@ -77,12 +51,7 @@ pub fn status(r: &ControllerReport<'_>, hardware_id: String) -> DiagnosticStatus
     } else {
         format!("answering, mode {mode}")
     };
-    if r.other_type_publishers > 0 {
-        message += &format!(
-            "; {} publishers of another type on the input topics",
-            r.other_type_publishers
-        );
-    }
+    message += &other_type_note(r.other_type_publishers, "input topics");
     DiagnosticStatus {
         level,
         name: format!("{CONTROLLER_NODE}: control loop"),
@@ -174,7 +143,7 @@ mod tests {
     fn publish_times_keep_the_mean_and_a_windowed_max() {
         let mut t = PublishTimes::default();
         for x in [1e-5, 3e-5] {
-            t.record(x);
+            t.add(x);
         }
         let s = status(&report(false, 2, 0, &t), "/c".into());
         let v = |k: &str| {
@@ -194,7 +163,7 @@ mod tests {
             ("compliance".into(), "0.050000".into(), "0".into())
         );
         t.new_window();
-        t.record(1e-5);
+        t.add(1e-5);
         assert_eq!((t.window_max(), t.mean()), (1e-5, 5e-5 / 3.0));
     }
 }

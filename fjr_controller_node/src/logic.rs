@@ -271,15 +271,11 @@ impl ControllerLogic {
         ((to - from) as f64 * 1e-9 / dt).round().max(1.0) as u64
     }
 
-    /// The answer loop was itself held off the CPU for `held` s until `now` (it woke that much
-    /// later than it should have). The state stream's silence is counted only over time the
-    /// controller was running: when the whole machine stops (a virtual machine paused by its host,
-    /// both nodes at once), the plant stood still too and its states are not stale for that time.
-    /// A plant that is really gone is still detected one `state_timeout` of the controller's running
-    /// time after its last state.
+    /// The answer loop was itself held off the CPU for `held` s until `now`: the state stream's
+    /// silence counts only over the controller's running time ([`fjr_core::window::held_off`]).
     pub fn held_off(&mut self, held: f64, now: f64) {
         if let Some(at) = &mut self.last_input_at {
-            *at = (*at + held.max(0.0)).min(now);
+            *at = fjr_core::window::held_off(*at, held, now);
         }
     }
 

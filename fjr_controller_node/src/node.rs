@@ -15,7 +15,6 @@ use fjr_msgs::convert::{controller_state, torque_command};
 use fjr_msgs::{DynamicJointState, Float64MultiArray, JointState, StringMsg, Time, WrenchStamped};
 use fjr_ros::catalogue;
 use fjr_ros::names::{NameError, NodeIdentity};
-use fjr_ros::port::{NodePort, Wake};
 use fjr_ros::realtime::Realtime;
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::sentinel::Watched;
@@ -194,21 +193,7 @@ impl ControllerNode {
     }
 }
 
-impl NodePort for DdsController {
-    type Base = DdsBase;
-
-    fn base(&self) -> &DdsBase {
-        &self.base
-    }
-
-    fn base_mut(&mut self) -> &mut DdsBase {
-        &mut self.base
-    }
-
-    fn wait(&mut self, until: std::time::Duration) -> Wake {
-        self.base.wait(until)
-    }
-
+fjr_ros::node_port!(dds DdsController, base {
     fn repair(&mut self) {
         self.base.shell_mut().repair(&mut self.out);
     }
@@ -216,7 +201,7 @@ impl NodePort for DdsController {
     fn health(&self) -> PublisherHealth {
         self.base.shell().health(&self.out)
     }
-}
+});
 
 impl ControllerPort for DdsController {
     fn take_state(&mut self) -> Option<StateMsg> {

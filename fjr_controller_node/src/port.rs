@@ -7,7 +7,7 @@ use crate::logic::Answer;
 use fjr_core::nalgebra::Vector2;
 use fjr_msgs::{DynamicJointState, JointState, Time, WrenchStamped};
 use fjr_ros::catalogue;
-use fjr_ros::port::{memory_wait, BasePort, Inbox, MemoryBase, NodePort, Received, Wake};
+use fjr_ros::port::{BasePort, Inbox, MemoryBase, NodePort, Received};
 use std::time::Duration;
 
 /// One received sample of the controller's state inputs (`state_input`).
@@ -88,21 +88,9 @@ impl MemoryController {
     }
 }
 
-impl NodePort for MemoryController {
-    type Base = MemoryBase;
-
-    fn base(&self) -> &MemoryBase {
-        &self.base
-    }
-
-    fn base_mut(&mut self) -> &mut MemoryBase {
-        &mut self.base
-    }
-
-    fn wait(&mut self, until: Duration) -> Wake {
-        memory_wait(&mut self.base, &self.inbox, until, |_| true)
-    }
-}
+fjr_ros::node_port!(memory MemoryController, base, inbox, |_: &MemoryController| {
+    |_: &StateMsg| true
+});
 
 impl ControllerPort for MemoryController {
     fn take_state(&mut self) -> Option<StateMsg> {

@@ -180,7 +180,7 @@ impl<P: ControllerPort> ControllerLoop<P> {
                 );
             }
         }
-        self.publish_times.record(started.elapsed().as_secs_f64());
+        self.publish_times.add(started.elapsed().as_secs_f64());
     }
 
     fn publish_diagnostics(&mut self) {

@@ -47,5 +47,6 @@ pub mod params;
 pub mod passivity;
 pub mod plant;
 pub mod sim;
+pub mod window;
 
 pub use nalgebra;

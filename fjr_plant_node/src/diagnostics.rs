@@ -5,16 +5,16 @@ use crate::latency::LatencySummary;
 use crate::logic::{Counters, Phase};
 use crate::schedule::Lockstep;
 use fjr_core::config::PLANT_NODE;
-use fjr_core::metrics::Mean;
+use fjr_core::window::Windowed;
 use fjr_msgs::{DiagnosticStatus, KeyValue};
+use fjr_ros::port::other_type_note;
 use fjr_ros::resilient::PublisherHealth;
 
 /// Realtime loop timing over one diagnostics window.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct LoopWindow {
     start: f64,
-    lateness: Mean,
-    max_lateness: f64,
+    lateness: Windowed,
 }
 
 impl LoopWindow {
@@ -29,22 +29,21 @@ impl LoopWindow {
     /// One period ran, `late` seconds after its deadline.
     pub fn period(&mut self, late: f64) {
         self.lateness.add(late);
-        self.max_lateness = self.max_lateness.max(late);
     }
 
     /// Periods per second from the window's start to `now`.
     pub fn rate(&self, now: f64) -> f64 {
-        self.lateness.count() as f64 / (now - self.start).max(1e-9)
+        self.lateness.window_count() as f64 / (now - self.start).max(1e-9)
     }
 
     /// Mean lateness \[s\] (0 for an empty window).
     pub fn mean_lateness(&self) -> f64 {
-        self.lateness.mean()
+        self.lateness.window_mean()
     }
 
     /// Largest lateness \[s\].
     pub fn max_lateness(&self) -> f64 {
-        self.max_lateness
+        self.lateness.window_max()
     }
 }
 
@@ -149,12 +148,7 @@ pub fn status(r: &PlantReport<'_>, hardware_id: String) -> DiagnosticStatus {
             r.foreign_in_window
         );
     }
-    if r.other_type_publishers > 0 {
-        message += &format!(
-            "; {} publishers of another type on the command topics",
-            r.other_type_publishers
-        );
-    }
+    message += &other_type_note(r.other_type_publishers, "command topics");
     if let Some(m) = r.late_median_us() {
         message += &format!(
             "; answers late: median latency {:.1} ms > watchdog.latency_warn {:.1} ms",

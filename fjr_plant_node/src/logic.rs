@@ -343,15 +343,12 @@ impl PlantLogic {
         }
     }
 
-    /// The loop was itself held off the CPU for `held` s (it woke that much later than its period
-    /// allows, and no answer was waiting) until `now`. The controller's silence is counted only
-    /// over time the plant was running: when the whole machine stops (a virtual machine paused by
-    /// its host: both vCPUs, measured every ~120 s for 5–125 ms here, docs/RELIABILITY.md), the
-    /// controller stood still with it and owes nothing for that time. A controller that is really
-    /// gone still trips the watchdog, one timeout of the plant's running time after its last answer.
+    /// The loop was itself held off the CPU for `held` s until `now`, with no answer waiting: the
+    /// controller's silence counts only over the plant's running time
+    /// ([`fjr_core::window::held_off`]).
     pub fn held_off(&mut self, held: f64, now: f64) {
         if let Offers::Since(at) = &mut self.offers {
-            *at = (*at + held.max(0.0)).min(now);
+            *at = fjr_core::window::held_off(*at, held, now);
         }
     }
 

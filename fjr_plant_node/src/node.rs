@@ -11,7 +11,7 @@ use fjr_msgs::convert::{dynamic_joint_state, PlantState};
 use fjr_msgs::{DynamicJointState, JointState, Time, WrenchStamped};
 use fjr_ros::catalogue;
 use fjr_ros::names::NodeIdentity;
-use fjr_ros::port::{NodePort, Received, Wake};
+use fjr_ros::port::Received;
 use fjr_ros::realtime::Realtime;
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::shell::{DdsBase, NodeDecl, NodeShell};
@@ -151,21 +151,7 @@ impl PlantNode {
     }
 }
 
-impl NodePort for DdsPlant {
-    type Base = DdsBase;
-
-    fn base(&self) -> &DdsBase {
-        &self.base
-    }
-
-    fn base_mut(&mut self) -> &mut DdsBase {
-        &mut self.base
-    }
-
-    fn wait(&mut self, until: std::time::Duration) -> Wake {
-        self.base.wait(until)
-    }
-
+fjr_ros::node_port!(dds DdsPlant, base {
     fn repair(&mut self) {
         self.base.shell_mut().repair(&mut self.out);
         let (node, _) = self.base.shell_mut().endpoints();
@@ -175,7 +161,7 @@ impl NodePort for DdsPlant {
     fn health(&self) -> PublisherHealth {
         self.base.shell().health(&self.out) + self.users.health()
     }
-}
+});
 
 impl PlantPort for DdsPlant {
     fn take_command(&mut self) -> Option<Received<JointState>> {

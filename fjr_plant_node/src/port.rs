@@ -5,7 +5,7 @@
 
 use fjr_msgs::convert::PlantState;
 use fjr_msgs::{JointState, Time, WrenchStamped};
-use fjr_ros::port::{memory_wait, BasePort, Inbox, MemoryBase, NodePort, Received, Wake};
+use fjr_ros::port::{BasePort, Inbox, MemoryBase, NodePort, Received};
 use std::time::Duration;
 
 /// The plant's inputs and outputs.
@@ -85,26 +85,14 @@ impl MemoryPlant {
     }
 }
 
-impl NodePort for MemoryPlant {
-    type Base = MemoryBase;
-
-    fn base(&self) -> &MemoryBase {
-        &self.base
+fjr_ros::node_port!(memory MemoryPlant, base, inbox, |me: &MemoryPlant| {
+    let clock = me.wakes_for_clock;
+    move |i: &Inbound| match i {
+        Inbound::Command(_) => true,
+        Inbound::Clock(_) => clock,
+        Inbound::Wrench(_) => false,
     }
-
-    fn base_mut(&mut self) -> &mut MemoryBase {
-        &mut self.base
-    }
-
-    fn wait(&mut self, until: Duration) -> Wake {
-        let clock = self.wakes_for_clock;
-        memory_wait(&mut self.base, &self.inbox, until, |i| match i {
-            Inbound::Command(_) => true,
-            Inbound::Clock(_) => clock,
-            Inbound::Wrench(_) => false,
-        })
-    }
-}
+});
 
 impl PlantPort for MemoryPlant {
     fn take_command(&mut self) -> Option<Received<JointState>> {

@@ -144,6 +144,44 @@ pub trait NodePort {
     }
 }
 
+/// Implements [`NodePort`] for a node's port struct whose [`BasePort`] is its field `$base`:
+/// `dds` (a [`crate::shell::DdsBase`], waiting on the subscriptions registered with it) or
+/// `memory` (a [`MemoryBase`] with an [`Inbox`] field `$inbox`, waking for the inputs `$wakes`
+/// picks, as the DDS port registers them). Further items (`repair`, `health`) go in the braces.
+#[macro_export]
+macro_rules! node_port {
+    (dds $ty:ty, $base:ident { $($item:item)* }) => {
+        impl $crate::port::NodePort for $ty {
+            type Base = $crate::shell::DdsBase;
+            fn base(&self) -> &Self::Base {
+                &self.$base
+            }
+            fn base_mut(&mut self) -> &mut Self::Base {
+                &mut self.$base
+            }
+            fn wait(&mut self, until: std::time::Duration) -> $crate::port::Wake {
+                self.$base.wait(until)
+            }
+            $($item)*
+        }
+    };
+    (memory $ty:ty, $base:ident, $inbox:ident, $wakes:expr) => {
+        impl $crate::port::NodePort for $ty {
+            type Base = $crate::port::MemoryBase;
+            fn base(&self) -> &Self::Base {
+                &self.$base
+            }
+            fn base_mut(&mut self) -> &mut Self::Base {
+                &mut self.$base
+            }
+            fn wait(&mut self, until: std::time::Duration) -> $crate::port::Wake {
+                let wakes = $wakes(&*self);
+                $crate::port::memory_wait(&mut self.$base, &self.$inbox, until, wakes)
+            }
+        }
+    };
+}
+
 /// When the next `/diagnostics` status is due: the first at once, then `period` of the loop's
 /// clock after the last (a runtime change of the period applies at once).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -164,6 +202,15 @@ impl Cadence {
             self.last = Some(now);
         }
         due
+    }
+}
+
+/// The `/diagnostics` message's note on writers of another type on a node's `inputs` (the
+/// sentinel's count `n`): empty when there are none.
+pub fn other_type_note(n: u64, inputs: &str) -> String {
+    match n {
+        0 => String::new(),
+        n => format!("; {n} publishers of another type on the {inputs}"),
     }
 }
 
