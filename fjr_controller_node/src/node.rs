@@ -18,9 +18,8 @@ use fjr_ros::names::{NameError, NodeIdentity};
 use fjr_ros::realtime::Realtime;
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::sentinel::Watched;
-use fjr_ros::shell::{DdsBase, NodeDecl, NodeShell};
+use fjr_ros::shell::{run_loop, DdsBase, NodeDecl, NodeShell};
 use fjr_ros::topics::received;
-use fjr_ros::wait::on_own_thread;
 use ros2_client::{Context, Subscription};
 use tokio::sync::watch;
 
@@ -181,15 +180,11 @@ impl ControllerNode {
                 .unwrap_or_default()
         ));
         let controller = ControllerLoop::new(self.port, self.settings);
-        let (r, controller) = on_own_thread(
-            "fjr-controller-loop",
-            controller,
-            |c: &mut ControllerLoop<_>| c.run(),
-        )
-        .await?;
-        let mut port = controller.into_port();
-        port.base.stop_services().await;
-        Ok(r?)
+        let run = |c: &mut ControllerLoop<DdsController>| c.run();
+        run_loop("fjr-controller-loop", controller, run, |c| {
+            &mut c.port_mut().base
+        })
+        .await
     }
 }
 

@@ -59,6 +59,11 @@ impl<P: ControllerPort> ControllerLoop<P> {
         &self.port
     }
 
+    /// The port, mutably.
+    pub fn port_mut(&mut self) -> &mut P {
+        &mut self.port
+    }
+
     /// The logic.
     pub fn logic(&self) -> &ControllerLogic {
         &self.logic

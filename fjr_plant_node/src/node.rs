@@ -14,10 +14,9 @@ use fjr_ros::names::NodeIdentity;
 use fjr_ros::port::Received;
 use fjr_ros::realtime::Realtime;
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
-use fjr_ros::shell::{DdsBase, NodeDecl, NodeShell};
+use fjr_ros::shell::{run_loop, DdsBase, NodeDecl, NodeShell};
 use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
 use fjr_ros::topics::received;
-use fjr_ros::wait::on_own_thread;
 use ros2_client::{Context, Subscription};
 use tokio::sync::watch;
 
@@ -138,16 +137,9 @@ impl PlantNode {
                 .resolve(catalogue::TORQUE_CMD.name)
                 .unwrap_or_default()
         ));
-        // A thread of its own: sleeping to a deadline or waiting for a sample must not wait for
-        // the runtime (which serves the parameter services).
         let plant = PlantLoop::new(self.port, self.settings);
-        let (r, plant) = on_own_thread("fjr-plant-loop", plant, move |p: &mut PlantLoop<_>| {
-            p.run(max_time)
-        })
-        .await?;
-        let mut port = plant.into_port();
-        port.base.stop_services().await;
-        Ok(r?)
+        let run = move |p: &mut PlantLoop<DdsPlant>| p.run(max_time);
+        run_loop("fjr-plant-loop", plant, run, |p| &mut p.port_mut().base).await
     }
 }
 

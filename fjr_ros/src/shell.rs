@@ -295,6 +295,25 @@ impl DdsBase {
     }
 }
 
+/// Runs a node's loop `l` with `run` on a thread of its own named `name` (sleeping to a deadline
+/// or waiting for a sample must not wait for the tokio runtime, which serves the parameter
+/// services), then stops the parameter services of the loop's [`DdsBase`], which `base` finds.
+pub async fn run_loop<L, R, E>(
+    name: &str,
+    l: L,
+    run: impl FnOnce(&mut L) -> Result<R, E> + Send + 'static,
+    base: fn(&mut L) -> &mut DdsBase,
+) -> anyhow::Result<R>
+where
+    L: Send + 'static,
+    R: Send + 'static,
+    E: Into<anyhow::Error> + Send + 'static,
+{
+    let (r, mut l) = crate::wait::on_own_thread(name, l, run).await?;
+    base(&mut l).stop_services().await;
+    r.map_err(Into::into)
+}
+
 impl BasePort for DdsBase {
     fn now(&self) -> Duration {
         self.started.elapsed()
