@@ -1,7 +1,7 @@
 //! Run metrics: what the paper reports (overshoot, settling) and what compliance needs (ω timing,
 //! excursion during force events); [`Mean`], the running mean the nodes' loop statistics use.
 
-use crate::sim::{Divergence, Sample};
+use crate::sim::{Divergence, Sample, Scenario};
 use nalgebra::Vector2;
 use serde::Serialize;
 
@@ -135,6 +135,24 @@ pub fn compute(
         },
         diverged: divergence.map(|d| d.reason.clone()),
         diverged_at: divergence.map(|d| d.t),
+    }
+}
+
+impl Scenario {
+    /// The metrics of a run of this scenario ([`compute`] with the scenario's start, target,
+    /// force region and force events).
+    ///
+    /// (Here rather than in [`crate::sim`] so that `sim` does not depend on `metrics`.)
+    pub fn metrics(&self, samples: &[Sample], divergence: Option<&Divergence>) -> Metrics {
+        compute(
+            samples,
+            divergence,
+            self.plant.initial.q,
+            self.controller.q_d,
+            self.controller.radius,
+            self.events.events.iter().map(|e| e.start).reduce(f64::min),
+            |t| self.events.active(t),
+        )
     }
 }
 

@@ -42,22 +42,7 @@ impl Scenario {
         (self.duration / self.controller.dt).round() as usize
     }
 
-    /// The metrics of a run of this scenario.
-    pub fn metrics(
-        &self,
-        samples: &[Sample],
-        divergence: Option<&Divergence>,
-    ) -> crate::metrics::Metrics {
-        crate::metrics::compute(
-            samples,
-            divergence,
-            self.plant.initial.q,
-            self.controller.q_d,
-            self.controller.radius,
-            self.events.events.iter().map(|e| e.start).reduce(f64::min),
-            |t| self.events.active(t),
-        )
-    }
+    // `Scenario::metrics` (a run's metrics) is in `metrics`, which builds on this module.
 }
 
 /// One control period as recorded.

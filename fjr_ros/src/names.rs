@@ -11,8 +11,6 @@
 //! assert_eq!(split_absolute("/sim/plant/terms"), ("/sim/plant", "terms"));
 //! ```
 
-use crate::ros_args::RosArgs;
-
 /// A name that breaks the ROS 2 naming rules.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("invalid {kind} '{name}': {reason}")]
@@ -260,26 +258,9 @@ pub struct NodeIdentity {
     pub remaps: Vec<(String, String)>,
 }
 
+/// (`NodeIdentity::from_args`, which applies `--ros-args`, is in [`crate::ros_args`]: that module
+/// builds on this one.)
 impl NodeIdentity {
-    /// Applies the `__node`, `__ns` and topic rules of `args` to a node created in code as
-    /// `default_name` in `default_ns`, and validates the result.
-    pub fn from_args(
-        args: &RosArgs,
-        default_name: &str,
-        default_ns: &str,
-    ) -> Result<Self, NameError> {
-        let name = args.node_name(default_name);
-        let namespace = args.namespace(default_name, default_ns);
-        validate_node_name(&name)?;
-        validate_namespace(&namespace)?;
-        let remaps = args.remaps_for(&name);
-        Ok(NodeIdentity {
-            name,
-            namespace,
-            remaps,
-        })
-    }
-
     /// The final absolute name of `topic` for this node.
     pub fn resolve(&self, topic: &str) -> Result<String, NameError> {
         resolve_topic_name(topic, &self.name, &self.namespace, &self.remaps)
@@ -394,27 +375,5 @@ mod tests {
         assert_eq!(n.to_string(), "/a/b/c");
         assert_eq!(to_ros2_name("/clock").unwrap().to_string(), "/clock");
         assert!(to_ros2_name("rel").is_err());
-    }
-
-    #[test]
-    fn identity_from_args() {
-        let args = RosArgs::parse(
-            "prog --ros-args -r __ns:=/sim -r fjr_plant_node:__node:=plant -r plant:js:=/j -r other:x:=/y"
-                .split_whitespace(),
-        )
-        .unwrap();
-        let id = NodeIdentity::from_args(&args, "fjr_plant_node", "/").unwrap();
-        assert_eq!(id.name, "plant");
-        assert_eq!(id.namespace, "/sim");
-        assert_eq!(id.fully_qualified_name(), "/sim/plant");
-        // Node-prefixed topic rules match the final node name.
-        assert_eq!(id.resolve("js").unwrap(), "/j");
-        assert_eq!(id.resolve("x").unwrap(), "/sim/x");
-        assert_eq!(
-            id.ros2_name("~/terms").unwrap().to_string(),
-            "/sim/plant/terms"
-        );
-        let nn = id.node_name().unwrap();
-        assert_eq!(nn.fully_qualified_name(), "/sim/plant");
     }
 }

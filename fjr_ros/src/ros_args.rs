@@ -23,6 +23,7 @@
 //!
 //! Anything else starting with `-` inside a ROS block is an error, as in rcl.
 
+use crate::names::{self, NameError, NodeIdentity};
 use std::path::PathBuf;
 
 /// A `-r FROM:=TO` rule.
@@ -179,7 +180,7 @@ impl RosArgs {
                     })?;
                     let (node, from) = split_node_prefix(lhs);
                     if let Some(n) = node {
-                        crate::names::validate_node_name(n)
+                        names::validate_node_name(n)
                             .map_err(|e| invalid(&arg, &v, format!("node prefix: {e}")))?;
                     }
                     if from.is_empty() || to.is_empty() {
@@ -188,13 +189,13 @@ impl RosArgs {
                     let node = node.map(str::to_owned);
                     match from {
                         "__node" | "__name" => {
-                            crate::names::validate_node_name(to)
+                            names::validate_node_name(to)
                                 .map_err(|e| invalid(&arg, &v, e.to_string()))?;
                             out.node_name_rules.push((node, to.to_owned()));
                         }
                         "__ns" => {
-                            let ns = crate::names::absolute_namespace(to);
-                            crate::names::validate_namespace(&ns)
+                            let ns = names::absolute_namespace(to);
+                            names::validate_namespace(&ns)
                                 .map_err(|e| invalid(&arg, &v, e.to_string()))?;
                             out.namespace_rules.push((node, ns));
                         }
@@ -246,10 +247,7 @@ impl RosArgs {
         self.namespace_rules
             .iter()
             .find(|(prefix, _)| prefix.as_deref().map_or(true, |p| p == default_name))
-            .map_or_else(
-                || crate::names::absolute_namespace(default_ns),
-                |(_, n)| n.clone(),
-            )
+            .map_or_else(|| names::absolute_namespace(default_ns), |(_, n)| n.clone())
     }
 
     /// Remap rules that apply to the node whose (final) name is `node_name`, in order.
@@ -259,6 +257,27 @@ impl RosArgs {
             .filter(|r| r.node.as_deref().map_or(true, |p| p == node_name))
             .map(|r| (r.from.clone(), r.to.clone()))
             .collect()
+    }
+}
+
+impl NodeIdentity {
+    /// Applies the `__node`, `__ns` and topic rules of `args` to a node created in code as
+    /// `default_name` in `default_ns`, and validates the result.
+    pub fn from_args(
+        args: &RosArgs,
+        default_name: &str,
+        default_ns: &str,
+    ) -> Result<Self, NameError> {
+        let name = args.node_name(default_name);
+        let namespace = args.namespace(default_name, default_ns);
+        names::validate_node_name(&name)?;
+        names::validate_namespace(&namespace)?;
+        let remaps = args.remaps_for(&name);
+        Ok(NodeIdentity {
+            name,
+            namespace,
+            remaps,
+        })
     }
 }
 
@@ -453,5 +472,27 @@ mod tests {
             ]
         );
         assert_eq!(a.user_args, ["prog", "u"]);
+    }
+
+    #[test]
+    fn identity_from_args() {
+        let args = RosArgs::parse(
+            "prog --ros-args -r __ns:=/sim -r fjr_plant_node:__node:=plant -r plant:js:=/j -r other:x:=/y"
+                .split_whitespace(),
+        )
+        .unwrap();
+        let id = NodeIdentity::from_args(&args, "fjr_plant_node", "/").unwrap();
+        assert_eq!(id.name, "plant");
+        assert_eq!(id.namespace, "/sim");
+        assert_eq!(id.fully_qualified_name(), "/sim/plant");
+        // Node-prefixed topic rules match the final node name.
+        assert_eq!(id.resolve("js").unwrap(), "/j");
+        assert_eq!(id.resolve("x").unwrap(), "/sim/x");
+        assert_eq!(
+            id.ros2_name("~/terms").unwrap().to_string(),
+            "/sim/plant/terms"
+        );
+        let nn = id.node_name().unwrap();
+        assert_eq!(nn.fully_qualified_name(), "/sim/plant");
     }
 }
