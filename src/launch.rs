@@ -1,28 +1,100 @@
 //! `fjr launch`: both nodes in one process over real DDS, plus a monitor node that watches what any
-//! ROS 2 tool would see (`fjr/controller/state`, `fjr/controller/mode`) and reports.
+//! ROS 2 tool would see (`fjr/controller/state`, `fjr/controller/mode`) and reports it to a
+//! [`LaunchObserver`] (`fjr launch` prints it; this module prints nothing).
 
-use crate::output::report;
-use anyhow::{Context as _, Result};
 use fjr_controller_node::node::{ControllerNode, ControllerSummary};
 use fjr_core::config::{ClockMode, ScenarioParams, SharedSettings, CONTROLLER_NODE, PLANT_NODE};
 use fjr_core::controller::Mode;
 use fjr_core::metrics::Metrics;
 use fjr_core::model::FjrState;
-use fjr_core::params::ParamSources;
+use fjr_core::params::ParamError;
 use fjr_core::sim::{Sample, Scenario};
 use fjr_msgs::convert::{mode_from_str, parse_controller_state};
 use fjr_msgs::{Float64MultiArray, StringMsg};
 use fjr_plant_node::node::{PlantNode, PlantSummary};
 use fjr_ros::catalogue;
-use fjr_ros::names::NodeIdentity;
+use fjr_ros::context::{ContextError, ToolNode, ToolNodeError};
+use fjr_ros::names::{NameError, NodeIdentity};
 use fjr_ros::ros_args::RosArgs;
+use fjr_ros::topics::TopicError;
 use ros2_client::qos::History;
 use ros2_client::Subscription;
-use std::io::Write;
+use std::error::Error;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
 use tokio::task::JoinHandle;
+
+/// Why a launch failed.
+#[derive(Debug, thiserror::Error)]
+pub enum LaunchError {
+    /// The parameters do not make a valid scenario (a bad argument: `fjr launch` exits 2).
+    #[error(transparent)]
+    Params(#[from] ParamError),
+    /// A node's name or namespace breaks the ROS 2 rules (a bad argument too).
+    #[error(transparent)]
+    Name(#[from] NameError),
+    /// The monitor's context or node.
+    #[error("the monitor node")]
+    Monitor(#[source] ToolNodeError),
+    /// The monitor's subscriptions.
+    #[error("the monitor's subscriptions")]
+    MonitorTopic(#[source] TopicError),
+    /// A node could not be created or stopped with an error.
+    #[error("the {node} node")]
+    Node {
+        /// Which node.
+        node: &'static str,
+        /// Cause (the node crates report `anyhow` errors, with their context).
+        source: Box<dyn Error + Send + Sync>,
+    },
+    /// A node's task panicked or was cancelled.
+    #[error("the {node} task")]
+    Task {
+        /// Which node.
+        node: &'static str,
+        /// Cause.
+        source: tokio::task::JoinError,
+    },
+}
+
+impl LaunchError {
+    /// Whether this is a bad argument or parameter, found before anything ran.
+    pub fn is_bad_config(&self) -> bool {
+        matches!(
+            self,
+            Self::Params(_)
+                | Self::Name(_)
+                | Self::Monitor(ToolNodeError::Context(ContextError::BadDomainId { .. }))
+        )
+    }
+
+    fn node(node: &'static str) -> impl FnOnce(anyhow::Error) -> Self {
+        move |e| Self::Node {
+            node,
+            source: e.into(),
+        }
+    }
+
+    fn task(node: &'static str) -> impl FnOnce(tokio::task::JoinError) -> Self {
+        move |source| Self::Task { node, source }
+    }
+}
+
+/// What a launch tells while it runs: `fjr launch` prints it (the status line, the modes, the
+/// summary); the default methods ignore it.
+pub trait LaunchObserver {
+    /// The monitor's loop went round once (a message arrived or 50 ms passed); `latest` is the
+    /// newest state so far.
+    fn tick(&mut self, _latest: Option<&Sample>) {}
+    /// A mode arrived on `fjr/controller/mode`, at scenario time `t` (that of the latest state).
+    fn mode(&mut self, _t: f64, _mode: Mode) {}
+    /// The run is over and both nodes have stopped; `result` is what [`launch_observed`] returns.
+    fn finished(&mut self, _result: &LaunchResult) {}
+}
+
+/// The observer that ignores everything (what [`launch`] uses).
+impl LaunchObserver for () {}
 
 /// What to launch.
 #[derive(Debug, Clone)]
@@ -41,8 +113,6 @@ pub struct LaunchOptions {
     pub namespace: String,
     /// DDS domain (None: `ROS_DOMAIN_ID`).
     pub domain: Option<u16>,
-    /// Print the live status line and transitions.
-    pub verbose: bool,
 }
 
 impl Default for LaunchOptions {
@@ -55,7 +125,6 @@ impl Default for LaunchOptions {
             duration: 12.0,
             namespace: "/".into(),
             domain: None,
-            verbose: false,
         }
     }
 }
@@ -79,37 +148,53 @@ pub struct LaunchResult {
     pub scenario: Scenario,
 }
 
-fn identity(name: &str, ns: &str) -> Result<NodeIdentity> {
-    Ok(NodeIdentity::from_args(&RosArgs::default(), name, ns)?)
+fn identity(name: &str, ns: &str) -> Result<NodeIdentity, NameError> {
+    NodeIdentity::from_args(&RosArgs::default(), name, ns)
 }
 
-/// Resolves both nodes' parameters as the launch will run them.
-pub fn resolve(opts: &LaunchOptions) -> Result<ScenarioParams, String> {
-    let files = ParamSources::from_files(&opts.params_files).map_err(|e| e.to_string())?;
-    let mut plant = files.clone();
-    let mut ctrl = files;
-    plant.overrides = opts.plant_overrides.clone();
-    ctrl.overrides = opts.controller_overrides.clone();
+/// The override that `--lockstep` adds to both nodes' `-p` overrides (after them: it wins).
+pub fn lockstep_override() -> (String, String) {
+    (
+        SharedSettings::clock_mode.name.to_string(),
+        ClockMode::Lockstep.as_str().to_string(),
+    )
+}
+
+/// Resolves both nodes' parameters as the launch will run them
+/// ([`ScenarioParams::from_files`], with [`lockstep_override`] if `opts.lockstep`).
+pub fn resolve(opts: &LaunchOptions) -> Result<ScenarioParams, ParamError> {
+    let (mut plant, mut ctrl) = (
+        opts.plant_overrides.clone(),
+        opts.controller_overrides.clone(),
+    );
     if opts.lockstep {
-        let lockstep = (
-            SharedSettings::clock_mode.name.to_string(),
-            ClockMode::Lockstep.as_str().to_string(),
-        );
-        plant.overrides.push(lockstep.clone());
-        ctrl.overrides.push(lockstep);
+        plant.push(lockstep_override());
+        ctrl.push(lockstep_override());
     }
-    ScenarioParams::resolve_each(&plant, &ctrl, &opts.namespace).map_err(|e| e.to_string())
+    ScenarioParams::from_files(&opts.params_files, &plant, &ctrl, &opts.namespace)
 }
 
 /// History depth of the monitor's state subscription (about 0.15 s of lockstep states).
 const MONITOR_DEPTH: usize = 1000;
 
-/// Runs both nodes until the scenario time reaches `opts.duration` or `stop` turns true.
+/// Runs both nodes until the scenario time reaches `opts.duration` or `stop` turns true
+/// ([`launch_observed`] with no observer).
 pub async fn launch(
     opts: &LaunchOptions,
     params: ScenarioParams,
+    stop: watch::Receiver<bool>,
+) -> Result<LaunchResult, LaunchError> {
+    launch_observed(opts, params, stop, &mut ()).await
+}
+
+/// Runs both nodes until the scenario time reaches `opts.duration` or `stop` turns true, telling
+/// `observer` what the monitor sees.
+pub async fn launch_observed(
+    opts: &LaunchOptions,
+    params: ScenarioParams,
     mut stop: watch::Receiver<bool>,
-) -> Result<LaunchResult> {
+    observer: &mut dyn LaunchObserver,
+) -> Result<LaunchResult, LaunchError> {
     let scenario = Scenario::from_params(&params, opts.duration)?;
     let shared = params.plant_settings()?.shared;
     let lockstep = shared.clock_mode == ClockMode::Lockstep;
@@ -126,19 +211,17 @@ pub async fn launch(
     .min()
     .unwrap_or(-1);
     let _cpu_latency = fjr_ros::realtime::hold_cpu_latency(latency, "fjr launch");
-    let ctx = match opts.domain {
-        Some(d) => fjr_ros::context::create_context_in_domain(d)?,
-        None => fjr_ros::context::create_context()?,
-    };
 
     // The monitor first, so it is listening before anything is said.
-    let monitor = Monitor::new(&ctx, &opts.namespace)?;
+    let monitor = Monitor::new(opts.domain, &opts.namespace)?;
+    let ctx = monitor.tool.context.clone();
     let (stop_tx, stop_rx) = watch::channel(false);
     let controller = ControllerNode::new(
         &ctx,
         identity(CONTROLLER_NODE, &opts.namespace)?,
         params.controller.clone(),
-    )?;
+    )
+    .map_err(LaunchError::node(CONTROLLER_NODE))?;
     // The monitor's readers exist before the controller's writers, in the same participant: they
     // match as the writers are created. (ros2-client's `wait_for_publisher` would need a spinner,
     // which fjr does not run; see fjr_ros::param_server.)
@@ -147,30 +230,24 @@ pub async fn launch(
         &ctx,
         identity(PLANT_NODE, &opts.namespace)?,
         params.plant.clone(),
-    )?;
+    )
+    .map_err(LaunchError::node(PLANT_NODE))?;
     let plant_task = tokio::spawn(plant.run(stop_rx.clone(), Some(opts.duration)));
 
     let mut collector = Collector::new(&scenario, lockstep);
-    let mut console = opts.verbose.then(Console::new);
     let plant = monitor
-        .run(
-            &mut collector,
-            console.as_mut(),
-            plant_task,
-            &mut stop,
-            &stop_tx,
-        )
+        .run(&mut collector, observer, plant_task, &mut stop, &stop_tx)
         .await?;
     let _ = stop_tx.send(true);
-    let controller = ctrl_task.await.context("controller task")??;
-    if let Some(c) = &console {
-        c.finish();
-    }
+    let controller = ctrl_task
+        .await
+        .map_err(LaunchError::task(CONTROLLER_NODE))?
+        .map_err(LaunchError::node(CONTROLLER_NODE))?;
     let (samples, modes) = collector.finish();
     let metrics = scenario.metrics(&samples, None);
     drop(monitor);
     let transitions = fjr_core::sim::transitions(&samples);
-    Ok(LaunchResult {
+    let result = LaunchResult {
         samples,
         transitions,
         mode_topic: modes,
@@ -178,7 +255,9 @@ pub async fn launch(
         plant,
         controller,
         scenario,
-    })
+    };
+    observer.finished(&result);
+    Ok(result)
 }
 
 /// The monitor node: what any ROS 2 tool would see of the run.
@@ -186,17 +265,15 @@ struct Monitor {
     state_sub: Subscription<Float64MultiArray>,
     mode_sub: Subscription<StringMsg>,
     // Dropped after its subscriptions (fields drop in declaration order).
-    _node: ros2_client::Node,
+    tool: ToolNode,
 }
 
 impl Monitor {
-    /// Creates the monitor node and its subscriptions to `fjr/controller/{state,mode}`.
-    fn new(ctx: &ros2_client::Context, namespace: &str) -> Result<Self> {
+    /// Creates the context, the monitor node in it and its subscriptions to
+    /// `fjr/controller/{state,mode}`.
+    fn new(domain: Option<u16>, namespace: &str) -> Result<Self, LaunchError> {
         let id = identity("fjr_launch_monitor", namespace)?;
-        let mut node = ctx.new_node(
-            id.node_name()?,
-            ros2_client::NodeOptions::new().enable_rosout(false),
-        )?;
+        let mut tool = ToolNode::new(domain, &id).map_err(LaunchError::Monitor)?;
         // A deep reader history: in lockstep the loop can outrun the monitor for a while (a loaded
         // machine), and keep-last 10 would then drop states the summary needs.
         let state_qos = catalogue::CONTROLLER_STATE
@@ -204,27 +281,30 @@ impl Monitor {
             .history(History::KeepLast {
                 depth: MONITOR_DEPTH,
             });
-        let state_sub =
-            catalogue::CONTROLLER_STATE.subscription_with(&mut node, &id, &state_qos)?;
-        let mode_sub = catalogue::CONTROLLER_MODE.subscription(&mut node, &id)?;
+        let state_sub = catalogue::CONTROLLER_STATE
+            .subscription_with(&mut tool.node, &id, &state_qos)
+            .map_err(LaunchError::MonitorTopic)?;
+        let mode_sub = catalogue::CONTROLLER_MODE
+            .subscription(&mut tool.node, &id)
+            .map_err(LaunchError::MonitorTopic)?;
         Ok(Self {
             state_sub,
             mode_sub,
-            _node: node,
+            tool,
         })
     }
 
-    /// Collects what the nodes publish into `c` (reporting to `console`) until the plant has
+    /// Collects what the nodes publish into `c` (reporting to `observer`) until the plant has
     /// stopped and the answers still in flight are in; passes `stop` on to the nodes (`stop_tx`).
     /// Returns the plant's report.
     async fn run(
         &self,
         c: &mut Collector,
-        mut console: Option<&mut Console>,
-        plant_task: JoinHandle<Result<PlantSummary>>,
+        observer: &mut dyn LaunchObserver,
+        plant_task: JoinHandle<anyhow::Result<PlantSummary>>,
         stop: &mut watch::Receiver<bool>,
         stop_tx: &watch::Sender<bool>,
-    ) -> Result<PlantSummary> {
+    ) -> Result<PlantSummary, LaunchError> {
         tokio::pin!(plant_task);
         let mut plant_result = None;
         // After the plant stops: collect the answers still in flight until the run is complete or
@@ -245,14 +325,15 @@ impl Monitor {
                 r = self.mode_sub.async_take() => {
                     if let Ok((s, _)) = r {
                         if let Some((t, m)) = c.mode(&s.data) {
-                            if let Some(console) = console.as_deref_mut() {
-                                console.mode(t, m);
-                            }
+                            observer.mode(t, m);
                         }
                     }
                 }
                 r = &mut plant_task, if plant_result.is_none() => {
-                    plant_result = Some(r.context("plant task")??);
+                    let plant = r
+                        .map_err(LaunchError::task(PLANT_NODE))?
+                        .map_err(LaunchError::node(PLANT_NODE))?;
+                    plant_result = Some(plant);
                     last_rx = Instant::now();
                 }
                 _ = stop.changed() => {
@@ -260,9 +341,7 @@ impl Monitor {
                 }
                 _ = timeout => {}
             }
-            if let Some(console) = console.as_deref_mut() {
-                console.tick(c.latest());
-            }
+            observer.tick(c.latest());
             let done = |_: &mut PlantSummary| {
                 c.complete() || last_rx.elapsed() >= drain_idle || *stop.borrow()
             };
@@ -353,42 +432,5 @@ impl Collector {
         self.samples.sort_by(|a, b| a.t.total_cmp(&b.t));
         self.samples.dedup_by(|a, b| a.t == b.t);
         (self.samples, self.modes)
-    }
-}
-
-/// The live output of a verbose launch on stderr: a status line twice a second, mode changes as
-/// they arrive (the text is [`report`]'s).
-struct Console {
-    last_print: Instant,
-}
-
-impl Console {
-    const PERIOD: Duration = Duration::from_millis(500);
-
-    fn new() -> Self {
-        Self {
-            last_print: Instant::now(),
-        }
-    }
-
-    /// A mode arrived on `fjr/controller/mode` at scenario time `t`.
-    fn mode(&self, t: f64, m: Mode) {
-        eprintln!("{}", report::live_mode(t, m));
-    }
-
-    /// Redraws the status line with `latest` if the last redraw is `PERIOD` ago.
-    fn tick(&mut self, latest: Option<&Sample>) {
-        if self.last_print.elapsed() >= Self::PERIOD {
-            if let Some(s) = latest {
-                eprint!("{}", report::live_status(s));
-                let _ = std::io::stderr().flush();
-            }
-            self.last_print = Instant::now();
-        }
-    }
-
-    /// Ends the status line.
-    fn finish(&self) {
-        eprintln!();
     }
 }

@@ -2,7 +2,7 @@
 //!
 //! | module | what |
 //! |---|---|
-//! | [`launch`] | both ROS 2 nodes in one process with a monitor node (`fjr launch`, tests/dds.rs) |
+//! | [`launch`] | both ROS 2 nodes in one process with a monitor node that reports to a [`launch::LaunchObserver`] (`fjr launch` prints, tests/dds.rs asserts) |
 //! | [`record`] | the rosbag2 MCAP recorder (`fjr record`): schema, metadata, writer, recorder |
 //! | [`output`] | CSV (one column table), plots and printed reports |
 //!

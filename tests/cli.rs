@@ -82,6 +82,27 @@ fn missing_file_and_bad_overrides_are_clear_errors() {
     );
 }
 
+/// `sim` and `launch` resolve parameters the same way, and an error names its cause once (the
+/// node's error quotes the parameter's; the chain printed does not repeat it). `launch` refuses
+/// before it creates any DDS participant, and a bad `ROS_DOMAIN_ID` is a bad argument too.
+#[test]
+fn sim_and_launch_report_a_bad_parameter_alike_and_once() {
+    let rule = "parameter 'gains.k_p' = -1: expected double array of length 2, got integer";
+    for cmd in ["sim", "launch"] {
+        let out = fjr(&[cmd, "-p", "controller:gains.k_p:=-1", "--duration", "1"]);
+        assert_config_error(&out, &["/fjr_controller_node: ", rule]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(err.matches(rule).count(), 1, "{cmd}: {err}");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_fjr"))
+        .args(["launch", "--lockstep", "--duration", "1"])
+        .env("ROS_DOMAIN_ID", "300")
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert_config_error(&out, &["ROS_DOMAIN_ID='300'"]);
+}
+
 #[test]
 fn divergence_stops_the_run_with_exit_code_3() {
     let csv = std::env::temp_dir().join(format!("fjr-div-{}.csv", std::process::id()));

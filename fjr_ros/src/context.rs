@@ -1,16 +1,18 @@
 //! Creating a `ros2_client::Context` the ROS way, and the QoS profiles fjr uses.
 //!
 //! ros2-client's `Context::new()` always joins DDS domain 0 and ignores `ROS_DOMAIN_ID`;
-//! [`create_context`] reads the variable like rcl does.
+//! [`create_context`] reads the variable like rcl does. [`ToolNode`] is the context and node of a
+//! tool that only watches (`fjr launch`'s monitor, `fjr record`).
 //!
 //! Its default QoS is not ROS's either (subscriptions best-effort depth 1; publishers reliable
 //! depth 1 that may block `publish()` for 100 ms when the send window is full), so every fjr
 //! topic uses one of the profiles below explicitly; [`crate::catalogue`] says which topic uses
 //! which ([`crate::catalogue::QosKind`]).
 
+use crate::names::{NodeIdentity, ResolveError};
 use ros2_client::{
     qos::{Durability, History, WhenFull},
-    Context, ContextOptions, QosProfile,
+    Context, ContextOptions, Node, NodeCreateError, NodeOptions, QosProfile,
 };
 
 /// The environment variable that selects the DDS domain.
@@ -78,6 +80,60 @@ pub fn create_context_in_domain(domain_id: u16) -> Result<Context, ContextError>
     }
     Context::with_options(ContextOptions::new().domain_id(domain_id))
         .map_err(|source| ContextError::Dds { domain_id, source })
+}
+
+/// A Context in `domain`, or, when it is `None`, in the domain `ROS_DOMAIN_ID` names.
+pub fn create_context_in(domain: Option<u16>) -> Result<Context, ContextError> {
+    match domain {
+        Some(d) => create_context_in_domain(d),
+        None => create_context(),
+    }
+}
+
+/// Creating a [`ToolNode`] failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ToolNodeError {
+    /// The context (domain id, DDS participant).
+    #[error(transparent)]
+    Context(#[from] ContextError),
+    /// ros2-client refused the node's name.
+    #[error(transparent)]
+    Name(#[from] ResolveError),
+    /// ros2-client could not create the node.
+    #[error("creating the node {node}")]
+    Create {
+        /// The node's fully qualified name.
+        node: String,
+        /// Cause.
+        source: NodeCreateError,
+    },
+}
+
+/// A tool's own node and its context: what `fjr launch`'s monitor and `fjr record` run on. A
+/// plain ros2-client node without `/rosout` (it logs nothing), without parameter services and
+/// without a spinner (fjr runs none, see [`crate::param_server`]): it only subscribes.
+///
+/// Fields drop in declaration order, the node before its context (the order that avoids
+/// shutdown errors); endpoints made from the node must be dropped before it.
+pub struct ToolNode {
+    /// The node.
+    pub node: Node,
+    /// Its context (clone it for other nodes in the same participant).
+    pub context: Context,
+}
+
+impl ToolNode {
+    /// Creates the context ([`create_context_in`]) and the node `id` in it.
+    pub fn new(domain: Option<u16>, id: &NodeIdentity) -> Result<Self, ToolNodeError> {
+        let context = create_context_in(domain)?;
+        let node = context
+            .new_node(id.node_name()?, NodeOptions::new().enable_rosout(false))
+            .map_err(|source| ToolNodeError::Create {
+                node: id.fully_qualified_name(),
+                source,
+            })?;
+        Ok(Self { node, context })
+    }
 }
 
 /// State/command streams (`joint_states`, wrenches, controller terms, diagnostics).

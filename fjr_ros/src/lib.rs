@@ -4,7 +4,7 @@
 //! |---|---|
 //! | [`ros_args`] | `--ros-args` parsing: `-p`, `--params-file`, `-r` incl. `__node`/`__ns` |
 //! | [`names`] | name validation, topic expansion (`~`, `{node}`) and rcl-style remapping |
-//! | [`context`] | a `Context` honouring `ROS_DOMAIN_ID`; the QoS profiles fjr uses |
+//! | [`context`] | a `Context` honouring `ROS_DOMAIN_ID`; a tool's own node ([`context::ToolNode`]); the QoS profiles fjr uses |
 //! | [`topics`] | typed publishers/subscriptions from a ROS name and a [`fjr_msgs::RosMessage`] |
 //! | [`catalogue`] | every fjr topic once: name, type, QoS (latched or not), publishers; typed endpoint helpers |
 //! | [`sim_clock`] | `/clock` as `rosgraph_msgs/Clock` (ros2-client's sim time uses the wrong type) |

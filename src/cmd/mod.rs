@@ -10,7 +10,6 @@ pub mod sim;
 
 use crate::ParamArgs;
 use fjr_core::config::ScenarioParams;
-use fjr_core::params::ParamSources;
 use std::error::Error;
 use std::fmt;
 use std::process::ExitCode;
@@ -51,7 +50,7 @@ pub fn exit(result: anyhow::Result<ExitCode>) -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", message(&e));
             let bad_config = e.chain().any(|c| c.is::<BadConfig>());
             ExitCode::from(if bad_config {
                 EXIT_BAD_CONFIG
@@ -60,6 +59,24 @@ pub fn exit(result: anyhow::Result<ExitCode>) -> ExitCode {
             })
         }
     }
+}
+
+/// The error and its causes, `: `-separated, each once: a cause that its error's message already
+/// ends with (`"{node}: {source}"`, as several of the libraries' errors spell themselves) is not
+/// repeated.
+fn message(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.ends_with(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
 }
 
 /// `(name, raw value)` overrides of one node.
@@ -91,15 +108,11 @@ impl ParamArgs {
         Ok((plant, ctrl))
     }
 
-    /// Both nodes' parameters from the files and overrides (in the root namespace).
+    /// Both nodes' parameters from the files and overrides (in the root namespace), the way
+    /// `fjr launch` resolves them ([`ScenarioParams::from_files`]).
     pub fn resolve(&self) -> Result<ScenarioParams, BadConfig> {
-        let src = ParamSources::from_files(&self.params_file).map_err(BadConfig::new)?;
         let (plant, ctrl) = self.split_overrides()?;
-        let mut plant_src = src.clone();
-        let mut ctrl_src = src;
-        plant_src.overrides = plant;
-        ctrl_src.overrides = ctrl;
-        ScenarioParams::resolve_each(&plant_src, &ctrl_src, "/").map_err(BadConfig::new)
+        ScenarioParams::from_files(&self.params_file, &plant, &ctrl, "/").map_err(BadConfig::new)
     }
 
     /// The params files as the summaries name them: `a.yaml + b.yaml`.

@@ -28,7 +28,11 @@ pub fn run(args: RecordArgs) -> Result<ExitCode> {
             );
             let _ = std::io::stdout().flush();
         })
-    })??;
+    })?
+    .map_err(|e| match e {
+        e if e.is_bad_argument() => BadConfig::new(e).into(),
+        e => anyhow::Error::new(e),
+    })?;
     let topics: Vec<RecordedTopic<'_>> = summary
         .topics
         .iter()

@@ -36,7 +36,8 @@ pub mod writer;
 pub use fjr_ros::catalogue::{MsgKind, TopicInfo};
 pub use metadata::{qos_yaml, RecordSummary, TopicRecord};
 pub use recorder::{
-    record, select_topics, subscription_qos, validate, RecordOptions, NODE_NAME, READER_DEPTH,
+    record, select_topics, subscription_qos, validate, RecordError, RecordOptions, NODE_NAME,
+    READER_DEPTH,
 };
 pub use schema::{schema_text, to_cdr, CDR_LE_HEADER};
-pub use writer::{mcap_path, BagWriter};
+pub use writer::{mcap_path, BagError, BagWriter};

@@ -2,11 +2,11 @@
 //! topic, [`subscription_qos`]), and [`record`], which writes what arrives until the duration or
 //! a stop signal.
 
-use anyhow::{anyhow, Result};
 use fjr_ros::catalogue::{self, FjrMessage, KindVisitor};
-use fjr_ros::names::NodeIdentity;
+use fjr_ros::context::{ToolNode, ToolNodeError};
+use fjr_ros::names::{NameError, NodeIdentity};
 use fjr_ros::ros_args::RosArgs;
-use fjr_ros::topics;
+use fjr_ros::topics::{self, TopicError};
 use futures::stream::{self, LocalBoxStream, StreamExt};
 use ros2_client::qos::History;
 use ros2_client::{Node, QosProfile};
@@ -16,8 +16,78 @@ use tokio::sync::watch;
 
 use super::metadata::RecordSummary;
 use super::schema::to_cdr;
-use super::writer::BagWriter;
+use super::writer::{BagError, BagWriter};
 use super::TopicInfo;
+
+/// Why a recording failed or did not start.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// `--duration` is not a positive time.
+    #[error("--duration {0}: must be finite and > 0")]
+    Duration(f64),
+    /// `--output` names no folder.
+    #[error("--output '{}': not a folder name", .0.display())]
+    OutputName(PathBuf),
+    /// `--output` exists and is not an empty folder.
+    #[error("--output {}: already exists (rosbag2 never overwrites a bag)", .0.display())]
+    OutputExists(PathBuf),
+    /// `--namespace` breaks the ROS 2 rules.
+    #[error("--namespace {namespace}")]
+    Namespace {
+        /// As given.
+        namespace: String,
+        /// The rule it breaks.
+        source: NameError,
+    },
+    /// `--topics` names a topic that is not an fjr topic.
+    #[error("--topics: unknown topic '{name}' (fjr topics: {known})")]
+    UnknownTopic {
+        /// As given.
+        name: String,
+        /// The recordable topics, comma-separated.
+        known: String,
+    },
+    /// A topic's name does not resolve in the namespace.
+    #[error("topic {topic}")]
+    TopicName {
+        /// The fjr name.
+        topic: &'static str,
+        /// Why.
+        source: NameError,
+    },
+    /// The recorder's context or node.
+    #[error("the recorder node")]
+    Node(#[source] ToolNodeError),
+    /// A subscription.
+    #[error("subscribing to {topic}")]
+    Subscribe {
+        /// The fjr name.
+        topic: &'static str,
+        /// Cause.
+        source: TopicError,
+    },
+    /// Writing the bag.
+    #[error(transparent)]
+    Bag(#[from] BagError),
+}
+
+impl RecordError {
+    /// Whether this is a bad argument (or `ROS_DOMAIN_ID`), found before anything was created.
+    pub fn is_bad_argument(&self) -> bool {
+        matches!(
+            self,
+            Self::Duration(_)
+                | Self::OutputName(_)
+                | Self::OutputExists(_)
+                | Self::Namespace { .. }
+                | Self::UnknownTopic { .. }
+                | Self::TopicName { .. }
+                | Self::Node(ToolNodeError::Context(
+                    fjr_ros::context::ContextError::BadDomainId { .. }
+                ))
+        )
+    }
+}
 
 /// The recorder's node name.
 pub const NODE_NAME: &str = "fjr_recorder";
@@ -48,24 +118,20 @@ pub fn subscription_qos(topic: &TopicInfo) -> QosProfile {
 }
 
 /// The catalogue entries named in `names` (fjr names as in [`catalogue::RECORDED`], with or
-/// without a leading `/` for the relative ones), in the order given, without duplicates; all of
-/// them when `names` is empty.
-pub fn select_topics(names: &[String]) -> Result<Vec<TopicInfo>, String> {
+/// without a leading `/` for the relative ones, as [`catalogue::find`] takes them), in the order
+/// given, without duplicates; all of them when `names` is empty.
+pub fn select_topics(names: &[String]) -> Result<Vec<TopicInfo>, RecordError> {
     let all = &catalogue::RECORDED;
     if names.is_empty() {
         return Ok(all.to_vec());
     }
     let mut out: Vec<TopicInfo> = Vec::new();
     for n in names {
-        let spec = all
-            .iter()
-            .find(|t| t.name == n || t.name.trim_start_matches('/') == n.trim_start_matches('/'))
-            .ok_or_else(|| {
-                let known: Vec<&str> = all.iter().map(|t| t.name).collect();
-                format!(
-                    "--topics: unknown topic '{n}' (fjr topics: {})",
-                    known.join(", ")
-                )
+        let spec = catalogue::find(n)
+            .filter(|t| all.contains(t))
+            .ok_or_else(|| RecordError::UnknownTopic {
+                name: n.clone(),
+                known: all.iter().map(|t| t.name).collect::<Vec<_>>().join(", "),
             })?;
         if !out.iter().any(|t| t.name == spec.name) {
             out.push(*spec);
@@ -89,41 +155,60 @@ pub struct RecordOptions {
     pub domain: Option<u16>,
 }
 
-/// Checks the options before anything is created; the error is a bad-argument message.
-pub fn validate(opts: &RecordOptions) -> Result<(NodeIdentity, Vec<(TopicInfo, String)>), String> {
+/// Checks the options before anything is created; every error is a bad argument.
+pub fn validate(
+    opts: &RecordOptions,
+) -> Result<(NodeIdentity, Vec<(TopicInfo, String)>), RecordError> {
     if let Some(d) = opts.duration {
         if !(d.is_finite() && d > 0.0) {
-            return Err(format!("--duration {d}: must be finite and > 0"));
+            return Err(RecordError::Duration(d));
         }
     }
     let out = &opts.output;
     if out.as_os_str().is_empty() || out.file_name().is_none() {
-        return Err(format!("--output '{}': not a folder name", out.display()));
+        return Err(RecordError::OutputName(out.clone()));
     }
     if out.exists() {
         let empty_dir =
             out.is_dir() && std::fs::read_dir(out).is_ok_and(|mut d| d.next().is_none());
         if !empty_dir {
-            return Err(format!(
-                "--output {}: already exists (rosbag2 never overwrites a bag)",
-                out.display()
-            ));
+            return Err(RecordError::OutputExists(out.clone()));
         }
     }
     let ns = fjr_ros::names::absolute_namespace(&opts.namespace);
-    let id = NodeIdentity::from_args(&RosArgs::default(), NODE_NAME, &ns)
-        .map_err(|e| format!("--namespace {}: {e}", opts.namespace))?;
+    let id = NodeIdentity::from_args(&RosArgs::default(), NODE_NAME, &ns).map_err(|source| {
+        RecordError::Namespace {
+            namespace: opts.namespace.clone(),
+            source,
+        }
+    })?;
     let specs = select_topics(&opts.topics)?;
     let mut resolved = Vec::new();
     for s in specs {
-        let abs = id.resolve(s.name).map_err(|e| e.to_string())?;
+        let abs = id
+            .resolve(s.name)
+            .map_err(|source| RecordError::TopicName {
+                topic: s.name,
+                source,
+            })?;
         resolved.push((s, abs));
     }
     Ok((id, resolved))
 }
 
+/// Why a received sample could not be recorded (it is counted and logged, not fatal).
+#[derive(Debug, thiserror::Error)]
+enum SampleError {
+    /// ros2-client could not take it.
+    #[error("reading: {0:?}")]
+    Read(ros2_client::ReadError),
+    /// cdr-encoding could not serialize it again.
+    #[error("re-serializing: {0}")]
+    Cdr(cdr_encoding::Error),
+}
+
 /// One received sample: topic index, and its CDR bytes or why it could not be had.
-type Received = (usize, Result<Vec<u8>, String>);
+type Received = (usize, Result<Vec<u8>, SampleError>);
 
 /// Subscribes to one topic with its wire type and turns the subscription into a stream of
 /// serialized samples (the stream owns the subscription: dropping it unsubscribes).
@@ -135,16 +220,21 @@ struct Subscribe<'a> {
 }
 
 impl KindVisitor for Subscribe<'_> {
-    type Output = Result<LocalBoxStream<'static, Received>>;
+    type Output = Result<LocalBoxStream<'static, Received>, RecordError>;
 
     fn visit<M: FjrMessage>(self) -> Self::Output {
         let qos = subscription_qos(self.topic);
-        let sub = topics::subscription::<M>(self.node, self.id, self.topic.name, &qos)?;
+        let sub = topics::subscription::<M>(self.node, self.id, self.topic.name, &qos).map_err(
+            |source| RecordError::Subscribe {
+                topic: self.topic.name,
+                source,
+            },
+        )?;
         let idx = self.idx;
         Ok(stream::unfold(sub, move |sub| async move {
             let r = match sub.async_take().await {
-                Ok((msg, _info)) => to_cdr(&msg).map_err(|e| format!("re-serializing: {e}")),
-                Err(e) => Err(format!("reading: {e:?}")),
+                Ok((msg, _info)) => to_cdr(&msg).map_err(SampleError::Cdr),
+                Err(e) => Err(SampleError::Read(e)),
             };
             Some(((idx, r), sub))
         })
@@ -165,20 +255,13 @@ pub async fn record(
     opts: &RecordOptions,
     mut stop: watch::Receiver<bool>,
     on_ready: impl FnOnce(&RecordSummary),
-) -> Result<RecordSummary> {
-    let (id, resolved) = validate(opts).map_err(|e| anyhow!(e))?;
-    let ctx = match opts.domain {
-        Some(d) => fjr_ros::context::create_context_in_domain(d)?,
-        None => fjr_ros::context::create_context()?,
-    };
-    let mut node = ctx.new_node(
-        id.node_name()?,
-        ros2_client::NodeOptions::new().enable_rosout(false),
-    )?;
+) -> Result<RecordSummary, RecordError> {
+    let (id, resolved) = validate(opts)?;
+    let mut tool = ToolNode::new(opts.domain, &id).map_err(RecordError::Node)?;
     let mut streams: Vec<LocalBoxStream<'static, Received>> = Vec::new();
     for (idx, (topic, _)) in resolved.iter().enumerate() {
         let subscribe = Subscribe {
-            node: &mut node,
+            node: &mut tool.node,
             id: &id,
             idx,
             topic,
@@ -192,7 +275,7 @@ pub async fn record(
     let deadline = opts
         .duration
         .map(|d| Instant::now() + Duration::from_secs_f64(d));
-    let mut first_error: Option<anyhow::Error> = None;
+    let mut first_error: Option<BagError> = None;
     loop {
         if *stop.borrow() {
             break;
@@ -223,12 +306,11 @@ pub async fn record(
     }
     // Endpoints before the node, the node before the context (avoids shutdown errors).
     drop(merged);
-    drop(node);
-    drop(ctx);
+    drop(tool);
     let summary = bag.finish();
     match first_error {
-        Some(e) => Err(e),
-        None => summary,
+        Some(e) => Err(e.into()),
+        None => Ok(summary?),
     }
 }
 

@@ -7,7 +7,6 @@
 //! `RIHS01_…`); and a `rosbag2` metadata record holding the same `serialized_metadata` as
 //! `metadata.yaml`.
 
-use anyhow::{anyhow, Context as _, Result};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Write as _};
@@ -33,23 +32,53 @@ pub fn mcap_path(dir: &Path) -> PathBuf {
     dir.join(format!("{base}_0.mcap"))
 }
 
-fn mcap_err(what: &str, e: mcap::McapError) -> anyhow::Error {
-    anyhow!("{what}: {e}")
+/// Writing the bag failed.
+#[derive(Debug, thiserror::Error)]
+pub enum BagError {
+    /// A file or folder.
+    #[error("{what} {}", .path.display())]
+    Io {
+        /// "creating" or "writing".
+        what: &'static str,
+        /// Which.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// The MCAP writer.
+    #[error("{what}")]
+    Mcap {
+        /// What it was doing.
+        what: &'static str,
+        /// Cause.
+        source: mcap::McapError,
+    },
+}
+
+type Result<T> = std::result::Result<T, BagError>;
+
+fn mcap_err(what: &'static str) -> impl FnOnce(mcap::McapError) -> BagError {
+    move |source| BagError::Mcap { what, source }
+}
+
+fn io_err(what: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> BagError {
+    let path = path.to_path_buf();
+    move |source| BagError::Io { what, path, source }
 }
 
 impl BagWriter {
     /// Creates the bag folder (which must not exist, or be empty) and its `.mcap` file, with one
     /// schema per type and one channel per topic. `topics` pairs each entry with its absolute name.
     pub fn create(dir: &Path, topics: &[(TopicInfo, String)]) -> Result<Self> {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(io_err("creating", dir))?;
         let path = mcap_path(dir);
-        let file = File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+        let file = File::create(&path).map_err(io_err("creating", &path))?;
         let opts = mcap::WriteOptions::new()
             .profile("ros2")
             .library(format!("fjr record {}", env!("CARGO_PKG_VERSION")))
             .compression(None);
         let mut mcap = mcap::Writer::with_options(BufWriter::new(file), opts)
-            .map_err(|e| mcap_err("starting the MCAP file", e))?;
+            .map_err(mcap_err("starting the MCAP file"))?;
         let mut schemas: BTreeMap<String, u16> = BTreeMap::new();
         let mut records = Vec::new();
         for (spec, topic) in topics {
@@ -59,7 +88,7 @@ impl BagWriter {
                 None => {
                     let id = mcap
                         .add_schema(&ty, SCHEMA_ENCODING, schema_text(spec.kind).as_bytes())
-                        .map_err(|e| mcap_err("adding a schema", e))?;
+                        .map_err(mcap_err("adding a schema"))?;
                     schemas.insert(ty, id);
                     id
                 }
@@ -76,7 +105,7 @@ impl BagWriter {
             ]);
             let channel = mcap
                 .add_channel(schema, topic, MESSAGE_ENCODING, &meta)
-                .map_err(|e| mcap_err("adding a channel", e))?;
+                .map_err(mcap_err("adding a channel"))?;
             records.push(TopicRecord {
                 topic: topic.clone(),
                 spec: *spec,
@@ -110,7 +139,7 @@ impl BagWriter {
         };
         self.mcap
             .write_to_known_channel(&header, data)
-            .map_err(|e| mcap_err("writing a message", e))?;
+            .map_err(mcap_err("writing a message"))?;
         rec.count += 1;
         let s = &mut self.summary;
         if s.message_count() == 1 {
@@ -144,16 +173,14 @@ impl BagWriter {
         };
         self.mcap
             .write_metadata(&meta)
-            .map_err(|e| mcap_err("writing the rosbag2 metadata record", e))?;
+            .map_err(mcap_err("writing the rosbag2 metadata record"))?;
         self.mcap
             .finish()
-            .map_err(|e| mcap_err("finishing the MCAP file", e))?;
+            .map_err(mcap_err("finishing the MCAP file"))?;
         let mut w = self.mcap.into_inner();
-        w.flush()
-            .with_context(|| format!("writing {}", self.summary.mcap.display()))?;
+        w.flush().map_err(io_err("writing", &self.summary.mcap))?;
         let yaml = self.summary.bag.join("metadata.yaml");
-        std::fs::write(&yaml, self.summary.metadata_yaml())
-            .with_context(|| format!("writing {}", yaml.display()))?;
+        std::fs::write(&yaml, self.summary.metadata_yaml()).map_err(io_err("writing", &yaml))?;
         Ok(self.summary)
     }
 }

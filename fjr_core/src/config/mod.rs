@@ -156,6 +156,27 @@ impl ScenarioParams {
         Ok(Self { plant, controller })
     }
 
+    /// Both nodes' parameters from params files (read in order, later files beat earlier ones) and
+    /// each node's `-p` overrides (which beat every file), for nodes in namespace `ns`: how every
+    /// `fjr` subcommand resolves its configuration.
+    pub fn from_files(
+        files: &[std::path::PathBuf],
+        plant_overrides: &[(String, String)],
+        controller_overrides: &[(String, String)],
+        ns: &str,
+    ) -> Result<Self, ParamError> {
+        let files = ParamSources::from_files(files)?;
+        let plant = ParamSources {
+            overrides: plant_overrides.to_vec(),
+            ..files.clone()
+        };
+        let controller = ParamSources {
+            overrides: controller_overrides.to_vec(),
+            ..files
+        };
+        Self::resolve_each(&plant, &controller, ns)
+    }
+
     /// The plant's settings.
     pub fn plant_settings(&self) -> Result<PlantSettings, ParamError> {
         PlantSettings::from_params(&self.plant)
