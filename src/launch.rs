@@ -235,8 +235,18 @@ pub async fn launch_observed(
     let plant_task = tokio::spawn(plant.run(stop_rx.clone(), Some(opts.duration)));
 
     let mut collector = Collector::new(&scenario, lockstep);
+    // Half the controller's `state_timeout`: the answers to the plant's last states are in by
+    // then, and the controller stops before it could take the plant's normal end for a silence.
+    let controller_grace =
+        Duration::from_secs_f64(params.controller_settings()?.state_timeout / 2.0);
     let plant = monitor
-        .run(&mut collector, observer, plant_task, &mut stop, &stop_tx)
+        .run(
+            &mut collector,
+            observer,
+            plant_task,
+            (&mut stop, &stop_tx),
+            controller_grace,
+        )
         .await?;
     let _ = stop_tx.send(true);
     let controller = ctrl_task
@@ -295,15 +305,16 @@ impl Monitor {
     }
 
     /// Collects what the nodes publish into `c` (reporting to `observer`) until the plant has
-    /// stopped and the answers still in flight are in; passes `stop` on to the nodes (`stop_tx`).
-    /// Returns the plant's report.
+    /// stopped and the answers still in flight are in; passes `stop` on to the nodes (`stop_tx`),
+    /// and stops them itself `controller_grace` after the plant's own end (the controller would
+    /// otherwise run on without states). Returns the plant's report.
     async fn run(
         &self,
         c: &mut Collector,
         observer: &mut dyn LaunchObserver,
         plant_task: JoinHandle<anyhow::Result<PlantSummary>>,
-        stop: &mut watch::Receiver<bool>,
-        stop_tx: &watch::Sender<bool>,
+        (stop, stop_tx): (&mut watch::Receiver<bool>, &watch::Sender<bool>),
+        controller_grace: Duration,
     ) -> Result<PlantSummary, LaunchError> {
         tokio::pin!(plant_task);
         let mut plant_result = None;
@@ -312,8 +323,12 @@ impl Monitor {
         // machine).
         let mut last_rx = Instant::now();
         let drain_idle = Duration::from_millis(if c.lockstep { 500 } else { 200 });
+        let mut stop_controller_at: Option<Instant> = None;
         loop {
-            let timeout = tokio::time::sleep(Duration::from_millis(50));
+            let tick = Duration::from_millis(50);
+            let timeout = tokio::time::sleep(stop_controller_at.map_or(tick, |at| {
+                at.saturating_duration_since(Instant::now()).min(tick)
+            }));
             tokio::select! {
                 r = self.state_sub.async_take() => {
                     if let Ok((a, _)) = r {
@@ -335,6 +350,7 @@ impl Monitor {
                         .map_err(LaunchError::node(PLANT_NODE))?;
                     plant_result = Some(plant);
                     last_rx = Instant::now();
+                    stop_controller_at = Some(last_rx + controller_grace);
                 }
                 _ = stop.changed() => {
                     if *stop.borrow() { let _ = stop_tx.send(true); }
@@ -342,6 +358,10 @@ impl Monitor {
                 _ = timeout => {}
             }
             observer.tick(c.latest());
+            if stop_controller_at.is_some_and(|at| Instant::now() >= at) {
+                let _ = stop_tx.send(true);
+                stop_controller_at = None;
+            }
             let done = |_: &mut PlantSummary| {
                 c.complete() || last_rx.elapsed() >= drain_idle || *stop.borrow()
             };

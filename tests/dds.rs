@@ -88,6 +88,7 @@ fn lockstep_regulation_converges_to_q_d() {
     );
     assert_eq!(r.mode_topic, vec![Mode::VibrationSuppression]);
     assert_eq!(r.plant.counters.rejected_commands, 0);
+    assert_eq!(r.controller.counters.stale_events, 0, "{:?}", r.controller);
 }
 
 /// Every latency quantile is there, positive, and median ≤ p99 ≤ p99.9 ≤ max.
@@ -129,6 +130,9 @@ fn realtime_measures_state_to_command_latency_and_missed_periods() {
     assert!(l.answered > 0 && l.answered <= l.states, "{l:?}");
     assert!(l.missed < l.states, "{l:?}");
     assert_quantiles_ordered(&l);
+    // The launch stops the controller with the plant's normal end, before it could take the end
+    // for a silent plant ("no state for 0.100 s").
+    assert_eq!(r.controller.counters.stale_events, 0, "{:?}", r.controller);
 }
 
 #[test]
