@@ -188,7 +188,7 @@ impl ControllerNode {
     }
 }
 
-fjr_ros::node_port!(dds DdsController, base {
+fjr_ros::dds_node_port!(DdsController, base {
     fn repair(&mut self) {
         self.base.shell_mut().repair(&mut self.out);
     }

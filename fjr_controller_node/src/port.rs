@@ -88,7 +88,7 @@ impl MemoryController {
     }
 }
 
-fjr_ros::node_port!(memory MemoryController, base, inbox, |_: &MemoryController| {
+fjr_ros::memory_node_port!(MemoryController, base, inbox, |_: &MemoryController| {
     |_: &StateMsg| true
 });
 

@@ -143,7 +143,7 @@ impl PlantNode {
     }
 }
 
-fjr_ros::node_port!(dds DdsPlant, base {
+fjr_ros::dds_node_port!(DdsPlant, base {
     fn repair(&mut self) {
         self.base.shell_mut().repair(&mut self.out);
         let (node, _) = self.base.shell_mut().endpoints();

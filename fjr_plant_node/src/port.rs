@@ -85,7 +85,7 @@ impl MemoryPlant {
     }
 }
 
-fjr_ros::node_port!(memory MemoryPlant, base, inbox, |me: &MemoryPlant| {
+fjr_ros::memory_node_port!(MemoryPlant, base, inbox, |me: &MemoryPlant| {
     let clock = me.wakes_for_clock;
     move |i: &Inbound| match i {
         Inbound::Command(_) => true,

@@ -13,13 +13,54 @@
 //! Times are offsets from the loop's start ([`BasePort::now`]): the logic's `now`, the latency
 //! clock and the deadlines all read this one clock.
 
-use crate::resilient::PublisherHealth;
-use crate::sentinel::DdsEnded;
 use fjr_core::params::{ParamError, ParamSet};
-use fjr_msgs::{DiagnosticStatus, Time};
+use fjr_msgs::{DiagnosticStatus, KeyValue, Time};
 use std::cell::RefCell;
 use std::fmt;
 use std::time::Duration;
+
+/// A RustDDS thread of this process has ended: the node can neither hear nor be heard.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "the DDS event loop of this process has ended (RustDDS stops on EINTR after a SIGSTOP/SIGCONT): \
+     nothing can come in or go out; stopping"
+)]
+pub struct DdsEnded;
+
+/// What publishers have suffered: samples refused and writers replaced. Sums over publishers.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PublisherHealth {
+    /// Samples the DDS writers refused (a full reliable window, or another write error).
+    pub failed: u64,
+    /// Writers replaced after a refusal.
+    pub rebuilds: u64,
+}
+
+impl PublisherHealth {
+    /// The `/diagnostics` values: `failed_publishes`, `writer_rebuilds`.
+    pub fn key_values(&self) -> [KeyValue; 2] {
+        [
+            KeyValue::new("failed_publishes", self.failed),
+            KeyValue::new("writer_rebuilds", self.rebuilds),
+        ]
+    }
+}
+
+impl std::ops::Add for PublisherHealth {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        PublisherHealth {
+            failed: self.failed + o.failed,
+            rebuilds: self.rebuilds + o.rebuilds,
+        }
+    }
+}
+
+impl std::iter::Sum for PublisherHealth {
+    fn sum<I: Iterator<Item = Self>>(iter: I) -> Self {
+        iter.fold(Self::default(), |a, b| a + b)
+    }
+}
 
 /// Why a wait returned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -144,28 +185,12 @@ pub trait NodePort {
     }
 }
 
-/// Implements [`NodePort`] for a node's port struct whose [`BasePort`] is its field `$base`:
-/// `dds` (a [`crate::shell::DdsBase`], waiting on the subscriptions registered with it) or
-/// `memory` (a [`MemoryBase`] with an [`Inbox`] field `$inbox`, waking for the inputs `$wakes`
-/// picks, as the DDS port registers them). Further items (`repair`, `health`) go in the braces.
+/// Implements [`NodePort`] for a memory port struct whose [`MemoryBase`] is its field `$base`,
+/// with an [`Inbox`] field `$inbox`: its wait wakes for the inputs `$wakes(&port)` picks, as the
+/// DDS port registers them (over DDS: [`crate::dds_node_port`]).
 #[macro_export]
-macro_rules! node_port {
-    (dds $ty:ty, $base:ident { $($item:item)* }) => {
-        impl $crate::port::NodePort for $ty {
-            type Base = $crate::shell::DdsBase;
-            fn base(&self) -> &Self::Base {
-                &self.$base
-            }
-            fn base_mut(&mut self) -> &mut Self::Base {
-                &mut self.$base
-            }
-            fn wait(&mut self, until: std::time::Duration) -> $crate::port::Wake {
-                self.$base.wait(until)
-            }
-            $($item)*
-        }
-    };
-    (memory $ty:ty, $base:ident, $inbox:ident, $wakes:expr) => {
+macro_rules! memory_node_port {
+    ($ty:ty, $base:ident, $inbox:ident, $wakes:expr) => {
         impl $crate::port::NodePort for $ty {
             type Base = $crate::port::MemoryBase;
             fn base(&self) -> &Self::Base {

@@ -17,7 +17,7 @@
 //! window: healthy readers match it within milliseconds and lose only the samples of the stall; a
 //! reader that is still stuck can block the new writer only after another full window.
 
-use fjr_msgs::{KeyValue, RosMessage};
+use fjr_msgs::RosMessage;
 /// The DDS node type [`Repair`] takes (re-exported for [`repair_fields!`]).
 pub use ros2_client::Node;
 use ros2_client::{qos::Durability, Publisher, QosProfile, WriteError};
@@ -28,40 +28,7 @@ use crate::{
     topics::{self, TopicError},
 };
 
-/// What publishers have suffered: samples refused and writers replaced. Sums over publishers.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct PublisherHealth {
-    /// Samples the DDS writers refused (a full reliable window, or another write error).
-    pub failed: u64,
-    /// Writers replaced after a refusal.
-    pub rebuilds: u64,
-}
-
-impl PublisherHealth {
-    /// The `/diagnostics` values: `failed_publishes`, `writer_rebuilds`.
-    pub fn key_values(&self) -> [KeyValue; 2] {
-        [
-            KeyValue::new("failed_publishes", self.failed),
-            KeyValue::new("writer_rebuilds", self.rebuilds),
-        ]
-    }
-}
-
-impl std::ops::Add for PublisherHealth {
-    type Output = Self;
-    fn add(self, o: Self) -> Self {
-        PublisherHealth {
-            failed: self.failed + o.failed,
-            rebuilds: self.rebuilds + o.rebuilds,
-        }
-    }
-}
-
-impl std::iter::Sum for PublisherHealth {
-    fn sum<I: Iterator<Item = Self>>(iter: I) -> Self {
-        iter.fold(Self::default(), |a, b| a + b)
-    }
-}
+pub use crate::port::PublisherHealth;
 
 /// Something that owns DDS writers which a stall can leave to be replaced: a
 /// [`ResilientPublisher`], or a type built on one. A node lists its publishers as `&mut dyn

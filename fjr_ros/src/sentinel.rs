@@ -105,13 +105,7 @@ impl Intruders {
     }
 }
 
-/// A RustDDS thread of this process has ended: the node can neither hear nor be heard.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
-#[error(
-    "the DDS event loop of this process has ended (RustDDS stops on EINTR after a SIGSTOP/SIGCONT): \
-     nothing can come in or go out; stopping"
-)]
-pub struct DdsEnded;
+pub use crate::port::DdsEnded;
 
 /// The sentinel's thread; stops when dropped.
 #[derive(Debug)]

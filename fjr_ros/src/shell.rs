@@ -295,6 +295,28 @@ impl DdsBase {
     }
 }
 
+/// Implements [`NodePort`](crate::port::NodePort) for a DDS port struct whose [`DdsBase`] is its
+/// field `$base`, waiting on the subscriptions registered with it; further items (`repair`,
+/// `health`) go in the braces.
+#[macro_export]
+macro_rules! dds_node_port {
+    ($ty:ty, $base:ident { $($item:item)* }) => {
+        impl $crate::port::NodePort for $ty {
+            type Base = $crate::shell::DdsBase;
+            fn base(&self) -> &Self::Base {
+                &self.$base
+            }
+            fn base_mut(&mut self) -> &mut Self::Base {
+                &mut self.$base
+            }
+            fn wait(&mut self, until: std::time::Duration) -> $crate::port::Wake {
+                self.$base.wait(until)
+            }
+            $($item)*
+        }
+    };
+}
+
 /// Runs a node's loop `l` with `run` on a thread of its own named `name` (sleeping to a deadline
 /// or waiting for a sample must not wait for the tokio runtime, which serves the parameter
 /// services), then stops the parameter services of the loop's [`DdsBase`], which `base` finds.
