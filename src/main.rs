@@ -2,7 +2,7 @@
 //!
 //! This file is the command line itself (the clap definitions) and the dispatch to one module per
 //! subcommand in [`cmd`]. Exit codes: 0 success, 2 bad arguments or parameters, 3 the run
-//! diverged, 1 anything else.
+//! diverged, 4 a replay differs from its recording, 1 anything else.
 
 mod cmd;
 
@@ -34,6 +34,8 @@ enum Cmd {
     Params,
     /// Record every fjr topic into a rosbag2 MCAP bag (Jazzy format), natively (no Python).
     Record(RecordArgs),
+    /// Feed a recorded rosbag2 (MCAP) bag through a node offline and compare with what it did.
+    Replay(ReplayArgs),
 }
 
 /// The configuration options of `sim`, `check-gains` and `launch`.
@@ -126,6 +128,44 @@ struct RecordArgs {
     topics: Vec<String>,
 }
 
+/// The node `fjr replay` feeds the bag through.
+#[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq, Debug)]
+enum ReplayNode {
+    /// The recorded states the controller answered, through the controller: its commands and mode
+    /// transitions against the recorded ones.
+    Controller,
+    /// The recorded applied torques and tip forces through the plant: its states against the
+    /// recorded ones.
+    Plant,
+}
+
+#[derive(clap::Args)]
+struct ReplayArgs {
+    /// The bag: a rosbag2 folder (metadata.yaml and .mcap files) or one .mcap file.
+    bag: PathBuf,
+    /// The node to replay.
+    #[arg(long, value_enum, default_value_t = ReplayNode::Controller)]
+    node: ReplayNode,
+    #[command(flatten)]
+    params: ParamArgs,
+    /// Namespace of the recorded nodes (relative topic names resolve in it).
+    #[arg(long, default_value = "/")]
+    namespace: String,
+    /// Largest difference that still counts as reproduced (N·m for commands, rad for positions);
+    /// 0: bit for bit. Beyond it: exit code 4.
+    #[arg(long, default_value_t = 0.0)]
+    tolerance: f64,
+    /// CSV output, one row per replayed period (the columns of `fjr sim`).
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// PNG plot of the replayed run.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Metrics of the replayed run as JSON.
+    #[arg(long = "metrics-json")]
+    metrics_json: Option<PathBuf>,
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.cmd {
@@ -135,6 +175,7 @@ fn main() -> ExitCode {
         Some(Cmd::CheckGains(args)) => cmd::check_gains::run(&args),
         Some(Cmd::Params) => cmd::params::run(),
         Some(Cmd::Record(args)) => cmd::record::run(args),
+        Some(Cmd::Replay(args)) => cmd::replay::run(&args),
     };
     cmd::exit(result)
 }

@@ -6,6 +6,7 @@ pub mod check_gains;
 pub mod launch;
 pub mod params;
 pub mod record;
+pub mod replay;
 pub mod sim;
 
 use crate::ParamArgs;

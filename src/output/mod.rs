@@ -4,6 +4,7 @@
 
 pub mod csv;
 pub mod plot;
+pub mod replay;
 pub mod report;
 
 use anyhow::{Context as _, Result};

@@ -1,0 +1,305 @@
+//! Controller replay: the recorded states the controller answered, fed to the controller node's
+//! own logic ([`ControllerLogic`]) in stamp order, so lost periods (gaps in the stamps, integrated
+//! over by `update_after`), stale streams and their restarts replay as the node did them.
+//!
+//! **Time.** The logic's `now` (its stale-state clock) is the state's stamp relative to the first
+//! answered one: in lockstep the stamps are simulated time k·dt, in realtime wall-clock ROS time
+//! taken by the plant as it published, which is when the controller received the state up to the
+//! transport delay. A silence in the stamps longer than `state_timeout` makes the replayed
+//! controller stale and restarts it at the next state, as the node did. What the bag cannot show: a
+//! controller that went stale on its own clock while the stamps run on (a lockstep plant held off
+//! the CPU for `state_timeout`: its next state is only one period later in simulated time). Such a
+//! restart is found from the commands instead ([`Options::infer_restarts`]): where the replayed
+//! command differs from the recorded one, the period is replayed once more as the first after a
+//! stale stream, and taken if that reproduces the recorded command bit for bit.
+//!
+//! **What cannot be replayed:** a state the controller received but did not answer leaves no
+//! command in the bag: an older stamp than the last answered (out of order, ignored), or a resend
+//! while stale. Neither changes the controller's state, but both reset its stale clock, which the
+//! stamps of the answered states do not show. A recorded command whose state is not in the bag
+//! (the recorder lost it) cannot be fed: it is counted, and the next state integrates over one more
+//! period than the node did, so that answer differs.
+
+use super::recorded::RecordedState;
+use super::Stamp;
+use fjr_controller_node::logic::ControllerLogic;
+use fjr_core::controller::{Measurement, Mode, Output};
+use fjr_core::nalgebra::Vector2;
+use std::collections::BTreeMap;
+
+/// One answered state as replayed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReplayedAnswer {
+    /// The stamp of the state (and of both commands).
+    pub stamp: Stamp,
+    /// The state fed.
+    pub m: Measurement,
+    /// The recorded command's τ.
+    pub recorded: Vector2<f64>,
+    /// The replayed controller's output.
+    pub replayed: Output,
+    /// The replayed mode when it changed with this answer.
+    pub mode_changed: Option<Mode>,
+}
+
+/// How to replay.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// Look for restarts the stamps do not show (see the module); only meaningful when the
+    /// controller's parameters are the recording's.
+    pub infer_restarts: bool,
+}
+
+/// The result of a controller replay.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ControllerReplay {
+    /// Every answered state fed, in stamp order.
+    pub answers: Vec<ReplayedAnswer>,
+    /// Stamps of recorded commands whose state the bag does not hold.
+    pub missing_states: Vec<Stamp>,
+    /// Stale streams seen in the stamps (the controller restarted at the next state).
+    pub restarts: usize,
+    /// Restarts found from the commands (see [`Options::infer_restarts`]).
+    pub inferred_restarts: usize,
+}
+
+/// Replays `answered` ((stamp, recorded τ), from [`super::compare::answered`]) through `logic`,
+/// with the states of `states`.
+pub fn replay(
+    logic: &mut ControllerLogic,
+    states: &BTreeMap<Stamp, RecordedState>,
+    answered: &[(Stamp, Vector2<f64>)],
+    opts: Options,
+) -> ControllerReplay {
+    let mut r = ControllerReplay::default();
+    let Some(&(t0, _)) = answered.first() else {
+        return r;
+    };
+    for &(stamp, recorded) in answered {
+        let Some(state) = states.get(&stamp) else {
+            r.missing_states.push(stamp);
+            continue;
+        };
+        let now = (stamp - t0) as f64 * 1e-9;
+        let before = opts.infer_restarts.then(|| logic.clone());
+        if logic.check_stale(now) {
+            r.restarts += 1;
+        }
+        let Some(mut a) = logic.measurement(stamp, state.m, now) else {
+            // Not answered although the node answered it: only an older stamp (or a resend while
+            // stale) is refused, and `answered` holds each stamp once, in order.
+            continue;
+        };
+        if let Some(mut alt) = before.filter(|_| a.output.tau != recorded) {
+            // The node may have gone stale on its own clock: replay this state as the first
+            // after a silence (any time past the timeout will do: only "stale" matters).
+            if !alt.is_stale() && alt.check_stale(f64::INFINITY) {
+                if let Some(b) = alt.measurement(stamp, state.m, now) {
+                    if b.output.tau == recorded {
+                        *logic = alt;
+                        a = b;
+                        r.inferred_restarts += 1;
+                    }
+                }
+            }
+        }
+        r.answers.push(ReplayedAnswer {
+            stamp,
+            m: state.m,
+            recorded,
+            replayed: a.output,
+            mode_changed: a.mode_changed,
+        });
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::replay::compare::{answered, compare};
+    use fjr_core::config::CONTROLLER_PARAMS;
+    use fjr_core::controller::Controller;
+    use fjr_core::params::ParamSet;
+
+    const MS: Stamp = 1_000_000;
+
+    fn logic() -> ControllerLogic {
+        ControllerLogic::new(&ParamSet::defaults(CONTROLLER_PARAMS)).unwrap()
+    }
+
+    fn state(k: Stamp) -> RecordedState {
+        let x = k as f64 * 1e-4;
+        RecordedState {
+            m: Measurement {
+                q: Vector2::new(0.1 + x, -x),
+                dq: Vector2::new(0.2, x),
+                theta: Vector2::new(0.25 + x, 0.03),
+                dtheta: Vector2::new(x, 0.0),
+                f_e: Vector2::new(if (40..60).contains(&k) { 3.0 } else { 0.0 }, 0.0),
+            },
+            tau: None,
+        }
+    }
+
+    type Run = (BTreeMap<Stamp, RecordedState>, Vec<(Stamp, Vector2<f64>)>);
+
+    /// A node run: the logic answering `stamps` (in ms) as a node would, with `stale_before`
+    /// periods at which it went stale on its own clock; returns the states and the commands.
+    fn recorded_run(stamps: &[Stamp], stale_before: &[Stamp]) -> Run {
+        let mut node = logic();
+        let (mut states, mut cmds) = (BTreeMap::new(), Vec::new());
+        for &k in stamps {
+            let now = k as f64 * 1e-3;
+            if stale_before.contains(&k) {
+                assert!(node.check_stale(now + 1.0));
+            } else {
+                node.check_stale(now);
+            }
+            let s = state(k);
+            let a = node.measurement(k * MS, s.m, now).unwrap();
+            states.insert(k * MS, s);
+            cmds.push((k * MS, a.output.tau));
+            if k % 7 == 0 {
+                // A resend of the same state: the same command again.
+                let again = node.measurement(k * MS, s.m, now).unwrap();
+                assert!(again.repeated);
+                cmds.push((k * MS, again.output.tau));
+            }
+        }
+        (states, cmds)
+    }
+
+    #[test]
+    fn a_complete_run_replays_bit_for_bit_with_gaps_and_stale_streams() {
+        // Lost states (gaps of 2 and 4 periods) and a 0.3 s silence (stale, then a restart).
+        let mut stamps: Vec<Stamp> = (0..100).filter(|k| ![10, 20, 21, 22].contains(k)).collect();
+        stamps.extend(400..450);
+        let (states, cmds) = recorded_run(&stamps, &[]);
+        let r = replay(
+            &mut logic(),
+            &states,
+            &answered(&cmds),
+            Options {
+                infer_restarts: false,
+            },
+        );
+        assert_eq!(r.answers.len(), stamps.len());
+        assert_eq!((r.restarts, r.inferred_restarts), (1, 0));
+        assert!(r.missing_states.is_empty());
+        let c = compare(
+            r.answers
+                .iter()
+                .map(|a| (a.stamp, a.recorded, a.replayed.tau)),
+            0.0,
+        );
+        assert_eq!((c.differing, c.beyond), (0, 0), "{c:?}");
+        let modes: Vec<Mode> = r.answers.iter().filter_map(|a| a.mode_changed).collect();
+        assert_eq!(modes.first(), Some(&Mode::VibrationSuppression));
+        assert!(modes.contains(&Mode::Compliance));
+    }
+
+    #[test]
+    fn a_restart_the_stamps_do_not_show_is_inferred_from_the_commands() {
+        let stamps: Vec<Stamp> = (0..80).collect();
+        let (states, cmds) = recorded_run(&stamps, &[30]);
+        let a = answered(&cmds);
+        let plain = replay(
+            &mut logic(),
+            &states,
+            &a,
+            Options {
+                infer_restarts: false,
+            },
+        );
+        let c = compare(
+            plain
+                .answers
+                .iter()
+                .map(|a| (a.stamp, a.recorded, a.replayed.tau)),
+            0.0,
+        );
+        assert_eq!(
+            c.first_beyond.unwrap().stamp,
+            30 * MS,
+            "differs from the restart on"
+        );
+        let inferred = replay(
+            &mut logic(),
+            &states,
+            &a,
+            Options {
+                infer_restarts: true,
+            },
+        );
+        assert_eq!((inferred.restarts, inferred.inferred_restarts), (0, 1));
+        let c = compare(
+            inferred
+                .answers
+                .iter()
+                .map(|a| (a.stamp, a.recorded, a.replayed.tau)),
+            0.0,
+        );
+        assert_eq!(c.differing, 0);
+    }
+
+    #[test]
+    fn a_state_missing_from_the_bag_is_counted_and_shifts_the_next_answer() {
+        let stamps: Vec<Stamp> = (0..20).collect();
+        let (mut states, cmds) = recorded_run(&stamps, &[]);
+        states.remove(&(5 * MS));
+        let r = replay(
+            &mut logic(),
+            &states,
+            &answered(&cmds),
+            Options {
+                infer_restarts: true,
+            },
+        );
+        assert_eq!(r.missing_states, [5 * MS]);
+        assert_eq!(r.answers.len(), 19);
+        let c = compare(
+            r.answers
+                .iter()
+                .map(|a| (a.stamp, a.recorded, a.replayed.tau)),
+            0.0,
+        );
+        assert_eq!(c.first_beyond.unwrap().stamp, 6 * MS);
+        // What the replay did at stamp 6 is the node's answer after a gap of 2 periods.
+        let mut twin = Controller::new(logic().settings().controller.clone());
+        for k in 0..5 {
+            twin.update(&state(k).m);
+        }
+        let six = r.answers.iter().find(|a| a.stamp == 6 * MS).unwrap();
+        assert_eq!(six.replayed, twin.update_after(&state(6).m, 2));
+    }
+
+    #[test]
+    fn other_gains_change_the_commands() {
+        let stamps: Vec<Stamp> = (0..50).collect();
+        let (states, cmds) = recorded_run(&stamps, &[]);
+        let mut p = ParamSet::defaults(CONTROLLER_PARAMS);
+        p.set(
+            "gains.k_p",
+            &fjr_core::params::ParamValue::DoubleArray(vec![12.0, 12.0]),
+        )
+        .unwrap();
+        let mut what_if = ControllerLogic::new(&p).unwrap();
+        let r = replay(
+            &mut what_if,
+            &states,
+            &answered(&cmds),
+            Options {
+                infer_restarts: false,
+            },
+        );
+        let c = compare(
+            r.answers
+                .iter()
+                .map(|a| (a.stamp, a.recorded, a.replayed.tau)),
+            0.0,
+        );
+        assert_eq!(c.periods, 50);
+        assert!(c.differing > 0 && c.first_beyond.unwrap().index == 0);
+    }
+}
