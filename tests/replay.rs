@@ -63,7 +63,9 @@ enum States {
 /// Writes the run as the lockstep nodes in `ns` publish it: state k stamped k·dt with the torque
 /// applied over the period before it, the command answering it, the controller's state, the mode
 /// on change; state 0 resent once (the lockstep plant's resend before the controller answers).
-fn write_bag(dir: &Path, ns: &str, states: States, samples: &[Sample]) {
+/// `unanswered`: the first answers are missing from the bag (commands and controller states), as
+/// when a recorder matched the controller only after its first answers.
+fn write_bag(dir: &Path, ns: &str, states: States, samples: &[Sample], unanswered: usize) {
     let name = |t: &TopicInfo| {
         if t.name.starts_with('/') {
             t.name.to_string()
@@ -123,28 +125,22 @@ fn write_bag(dir: &Path, ns: &str, states: States, samples: &[Sample]) {
                     );
                 }
             }
-            write(
-                &mut bag,
-                0,
-                to_cdr(&torque_command(stamp, &s.out.tau)).unwrap(),
-            );
+            if k >= unanswered {
+                let cmd = torque_command(stamp, &s.out.tau);
+                write(&mut bag, 0, to_cdr(&cmd).unwrap());
+            }
         }
-        write(
-            &mut bag,
-            2,
-            to_cdr(&controller_state(
-                stamp,
-                &fjr_core::controller::Measurement {
-                    q: s.state.q,
-                    dq: s.state.dq,
-                    theta: s.state.theta,
-                    dtheta: s.state.dtheta,
-                    f_e: s.f_e,
-                },
-                &s.out,
-            ))
-            .unwrap(),
-        );
+        if k >= unanswered {
+            let m = fjr_core::controller::Measurement {
+                q: s.state.q,
+                dq: s.state.dq,
+                theta: s.state.theta,
+                dtheta: s.state.dtheta,
+                f_e: s.f_e,
+            };
+            let st = controller_state(stamp, &m, &s.out);
+            write(&mut bag, 2, to_cdr(&st).unwrap());
+        }
         if mode != Some(s.out.mode) {
             mode = Some(s.out.mode);
             write(
@@ -159,10 +155,14 @@ fn write_bag(dir: &Path, ns: &str, states: States, samples: &[Sample]) {
 }
 
 fn paper_bag(name: &str, ns: &str, states: States) -> PathBuf {
+    paper_bag_unanswered(name, ns, states, 0)
+}
+
+fn paper_bag_unanswered(name: &str, ns: &str, states: States, unanswered: usize) -> PathBuf {
     // 8.6 s: the push at 7 s, compliance, and back to vibration suppression.
     let (_, samples) = offline_run(8.6);
     let dir = tmp(name);
-    write_bag(&dir, ns, states, &samples);
+    write_bag(&dir, ns, states, &samples, unanswered);
     dir
 }
 
@@ -193,7 +193,7 @@ fn a_lockstep_bag_replays_bit_for_bit_through_controller_and_plant() {
     assert_eq!(out.status.code(), Some(0), "{o}\n{e}");
     assert!(
         o.contains(
-            "8600 answered states replayed, of 8601 recorded commands (8600 distinct stamps)"
+            "8600 answered states replayed (8601 recorded commands, 8600 controller states)"
         ),
         "{o}"
     );
@@ -239,6 +239,26 @@ fn a_lockstep_bag_replays_bit_for_bit_through_controller_and_plant() {
     );
     assert!(
         o.contains("max |Δq̇| 0e0 rad/s, max |Δθ| 0e0 rad, max |Δθ̇| 0e0 rad/s"),
+        "{o}"
+    );
+    std::fs::remove_dir_all(&bag).unwrap();
+}
+
+#[test]
+fn lockstep_answers_the_recorder_missed_are_fed_from_the_plants_advance() {
+    let bag = paper_bag_unanswered("late", "/", States::Dynamic, 3);
+    let out = fjr(&["replay", bag.to_str().unwrap()]);
+    let (o, e) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{o}\n{e}");
+    assert!(
+        o.contains(
+            "8600 answered states replayed (8597 recorded commands, 8597 controller states)"
+        ),
+        "{o}"
+    );
+    assert!(o.contains("3 of them answered by the recorded run (the lockstep plant went on) with neither command nor controller state in the bag: fed, not compared"), "{o}");
+    assert!(
+        o.contains("identical: 8597 of 8597 periods equal bit for bit"),
         "{o}"
     );
     std::fs::remove_dir_all(&bag).unwrap();

@@ -7,30 +7,25 @@ use super::BadConfig;
 use crate::{ReplayArgs, ReplayNode};
 use anyhow::{Context as _, Result};
 use fjr::output::{self, replay as text};
-use fjr::replay::compare::{self, compare, compare_modes};
+use fjr::replay::answered::{answered_states, on_period_grid, stamp_secs};
+use fjr::replay::compare::{compare, compare_modes};
 use fjr::replay::{controller, plant, Recording, StateSource};
 use fjr_controller_node::logic::ControllerLogic;
 use fjr_core::config::{ControllerSettings, PlantSettings, ScenarioParams};
 use fjr_core::controller::{Mode, Output};
 use fjr_core::model::FjrState;
 use fjr_core::sim::{Sample, Scenario};
-use fjr_msgs::Time;
 use std::collections::HashMap;
 use std::process::ExitCode;
 
 /// Exit code of a replay that differs from the recording beyond `--tolerance`.
 pub const EXIT_DIFFERS: u8 = 4;
 
-/// A stamp as the controller writes it into `fjr/controller/state` (seconds, f64).
-fn secs(stamp: i64) -> f64 {
-    Time::from_nanos_i64(stamp).as_secs_f64()
-}
-
 /// Scenario time of each stamp, counted from `t0`: k·dt on a lockstep run's grid of stamps (the
 /// very times `fjr sim` computes, so its CSV and a lockstep replay's are the same), else the stamp
 /// difference in seconds.
 fn clock(stamps: impl IntoIterator<Item = i64>, t0: i64, dt: f64) -> impl Fn(i64) -> f64 {
-    let grid = plant::on_period_grid(stamps, dt);
+    let grid = on_period_grid(stamps, dt);
     move |s: i64| {
         let rel = (s - t0) as f64 * 1e-9;
         if grid {
@@ -104,10 +99,10 @@ fn replay_controller(
     let settings = ControllerSettings::from_params(&p.controller).map_err(BadConfig::new)?;
     let law = settings.controller.law.as_str();
     let mut logic = ControllerLogic::from_settings(settings);
-    let answered = compare::answered(&rec.commands);
+    let dt = logic.settings().controller.dt;
+    let answered = answered_states(rec, dt);
     let r = controller::replay(
         &mut logic,
-        &rec.states,
         &answered,
         controller::Options {
             infer_restarts: !what_if,
@@ -116,12 +111,19 @@ fn replay_controller(
     if what_if {
         what_if_line("controller");
     }
+    let uncompared = r.answers.iter().filter(|a| a.recorded.is_none()).count();
     println!(
-        "  law {law}: {} answered states replayed, of {} recorded commands ({} distinct stamps)",
+        "  law {law}: {} answered states replayed ({} recorded commands, {} controller states)",
         r.answers.len(),
         rec.commands.len(),
-        answered.len()
+        rec.controller_states.len(),
     );
+    if uncompared > 0 {
+        println!(
+            "  {uncompared} of them answered by the recorded run (the lockstep plant went on) \
+             with neither command nor controller state in the bag: fed, not compared"
+        );
+    }
     if let Some(first) = r.missing_states.first() {
         println!(
             "  {} answered states are not in the bag (first stamped {first} ns): the next answer \
@@ -138,16 +140,18 @@ fn replay_controller(
     }
     let Some(t0) = r.answers.first().map(|a| a.stamp) else {
         return Err(BadConfig::new(format!(
-            "bag {}: none of the {} recorded commands answers a state in the bag",
+            "bag {}: none of the {} recorded commands answers a state in the bag \
+             ({} answered stamps, none with its state recorded)",
             args.bag.display(),
-            rec.commands.len()
+            rec.commands.len(),
+            answered.len()
         ))
         .into());
     };
     let c = compare(
         r.answers
             .iter()
-            .map(|a| (a.stamp, a.recorded, a.replayed.tau)),
+            .filter_map(|a| a.recorded.map(|rec| (a.stamp, rec, a.replayed.tau))),
         args.tolerance,
     );
     print!("{}", text::comparison(&c, "τ", "N·m", t0));
@@ -159,10 +163,10 @@ fn replay_controller(
     let replayed: Vec<(f64, Mode)> = r
         .answers
         .iter()
-        .filter_map(|a| a.mode_changed.map(|m| (secs(a.stamp), m)))
+        .map(|a| (stamp_secs(a.stamp), a.replayed.mode))
         .collect();
     let modes = compare_modes(&timed, &rec.modes, &replayed);
-    print!("{}", text::modes(&modes, secs(t0)));
+    print!("{}", text::modes(&modes, stamp_secs(t0)));
     if !what_if && c.first_beyond.is_some_and(|d| d.index == 0) {
         println!(
             "  the very first answer differs: are these the recording's parameters \
@@ -257,7 +261,7 @@ fn replay_plant(
             state: p.replayed,
             f_e: p.f_e,
             out: outputs
-                .get(&secs(p.stamp).to_bits())
+                .get(&stamp_secs(p.stamp).to_bits())
                 .copied()
                 .unwrap_or(Output {
                     tau: p.tau,

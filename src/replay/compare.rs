@@ -142,44 +142,64 @@ pub struct ModeComparison {
     /// Recorded: (stamp \[s\] if known, mode). The times come from `fjr/controller/state` (each
     /// answer's stamp and mode); from `fjr/controller/mode` alone (no stamp) they are unknown.
     pub recorded: Vec<(Option<f64>, Mode)>,
-    /// Replayed: (stamp \[s\], mode).
+    /// Replayed: (stamp \[s\], mode), over the time the recording covers.
     pub replayed: Vec<(f64, Mode)>,
     /// Nothing recorded to compare with.
     pub unrecorded: bool,
 }
 
 impl ModeComparison {
-    /// The same modes in the same order, at the same stamps where the recording has them.
+    /// Timed: the same modes in the same order at the same stamps. Untimed: the recorded sequence
+    /// is the replayed one, or its end (a latched mode topic recorded from a later value on).
     pub fn same(&self) -> bool {
-        self.unrecorded
-            || (self.recorded.len() == self.replayed.len()
+        if self.unrecorded {
+            return true;
+        }
+        let timed = self.recorded.first().is_some_and(|r| r.0.is_some());
+        let n = self.recorded.len();
+        if timed {
+            n == self.replayed.len()
                 && self
                     .recorded
                     .iter()
                     .zip(&self.replayed)
-                    .all(|((tr, mr), (tp, mp))| mr == mp && tr.map_or(true, |tr| tr == *tp)))
+                    .all(|((tr, mr), (tp, mp))| mr == mp && *tr == Some(*tp))
+        } else {
+            n <= self.replayed.len()
+                && self
+                    .recorded
+                    .iter()
+                    .zip(&self.replayed[self.replayed.len() - n..])
+                    .all(|((_, mr), (_, mp))| mr == mp)
+        }
     }
 }
 
-/// Compares the replayed transitions with the recorded ones: timed, from the per-answer modes of
-/// `fjr/controller/state` (`timed`: (stamp \[s\], mode) of each recorded answer) when the bag has
-/// them, else untimed from `fjr/controller/mode` (`published`, one message per change).
+/// Compares the replayed modes (`replayed`: (stamp \[s\], mode) of every replayed answer) with
+/// the recorded ones: timed, from the per-answer modes of `fjr/controller/state` (`timed`), over
+/// the stamps it covers, when the bag has them; else untimed from `fjr/controller/mode`
+/// (`published`, one message per change).
 pub fn compare_modes(
     timed: &[(f64, Mode)],
     published: &[Mode],
     replayed: &[(f64, Mode)],
 ) -> ModeComparison {
-    let recorded: Vec<(Option<f64>, Mode)> = if !timed.is_empty() {
-        let mut sorted = timed.to_vec();
-        sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
-        transitions(sorted.into_iter().map(|(t, m)| (Some(t), m)))
-    } else {
-        transitions(published.iter().map(|&m| (None, m)))
+    let mut sorted = timed.to_vec();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (recorded, from): (Vec<(Option<f64>, Mode)>, f64) = match sorted.first() {
+        Some(first) => (
+            transitions(sorted.iter().map(|&(t, m)| (Some(t), m))),
+            first.0,
+        ),
+        None => (
+            transitions(published.iter().map(|&m| (None, m))),
+            f64::NEG_INFINITY,
+        ),
     };
     ModeComparison {
         unrecorded: recorded.is_empty(),
         recorded,
-        replayed: transitions(replayed.iter().copied()),
+        replayed: transitions(replayed.iter().copied().filter(|(t, _)| *t >= from)),
     }
 }
 
@@ -266,11 +286,18 @@ mod tests {
         let m = compare_modes(&timed, &[], &replayed);
         assert!(m.same(), "{m:?}");
         assert_eq!(m.recorded.len(), 4);
+        // Recorded from a later answer on: compared from there.
+        let m = compare_modes(&[(7.0, C), (0.001, V), (8.5, T), (8.6, V)], &[], &replayed);
+        assert_eq!(m.replayed.first(), Some(&(0.001, V)));
+        assert!(m.same(), "{m:?}");
         let late = [(0.0, V), (7.001, C), (8.5, T), (8.6, V)];
         assert!(!compare_modes(&late, &[], &replayed).same());
         // Untimed, from the mode topic: the sequence only.
         assert!(compare_modes(&[], &[V, C, T, V], &replayed).same());
         assert!(!compare_modes(&[], &[V, C, V], &replayed).same());
+        // A latched topic recorded late starts with the mode in force then.
+        assert!(compare_modes(&[], &[T, V], &replayed).same());
+        assert!(!compare_modes(&[], &[C, V], &replayed).same());
         let none = compare_modes(&[], &[], &replayed);
         assert!(none.unrecorded && none.same());
     }

@@ -20,12 +20,11 @@
 //! (the recorder lost it) cannot be fed: it is counted, and the next state integrates over one more
 //! period than the node did, so that answer differs.
 
-use super::recorded::RecordedState;
+use super::answered::AnsweredState;
 use super::Stamp;
 use fjr_controller_node::logic::ControllerLogic;
 use fjr_core::controller::{Measurement, Mode, Output};
 use fjr_core::nalgebra::Vector2;
-use std::collections::BTreeMap;
 
 /// One answered state as replayed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,8 +33,9 @@ pub struct ReplayedAnswer {
     pub stamp: Stamp,
     /// The state fed.
     pub m: Measurement,
-    /// The recorded command's τ.
-    pub recorded: Vector2<f64>,
+    /// The recorded answer's τ (None: an answer implied by a lockstep plant's advance, not
+    /// compared).
+    pub recorded: Option<Vector2<f64>>,
     /// The replayed controller's output.
     pub replayed: Output,
     /// The replayed mode when it changed with this answer.
@@ -63,20 +63,23 @@ pub struct ControllerReplay {
     pub inferred_restarts: usize,
 }
 
-/// Replays `answered` ((stamp, recorded τ), from [`super::compare::answered`]) through `logic`,
-/// with the states of `states`.
+/// Replays the `answered` states ([`super::answered::answered_states`]) through `logic`.
 pub fn replay(
     logic: &mut ControllerLogic,
-    states: &BTreeMap<Stamp, RecordedState>,
-    answered: &[(Stamp, Vector2<f64>)],
+    answered: &[AnsweredState],
     opts: Options,
 ) -> ControllerReplay {
     let mut r = ControllerReplay::default();
-    let Some(&(t0, _)) = answered.first() else {
+    let Some(t0) = answered.first().map(|a| a.stamp) else {
         return r;
     };
-    for &(stamp, recorded) in answered {
-        let Some(state) = states.get(&stamp) else {
+    for &AnsweredState {
+        stamp,
+        recorded,
+        state,
+    } in answered
+    {
+        let Some(m) = state else {
             r.missing_states.push(stamp);
             continue;
         };
@@ -85,17 +88,18 @@ pub fn replay(
         if logic.check_stale(now) {
             r.restarts += 1;
         }
-        let Some(mut a) = logic.measurement(stamp, state.m, now) else {
+        let Some(mut a) = logic.measurement(stamp, m, now) else {
             // Not answered although the node answered it: only an older stamp (or a resend while
             // stale) is refused, and `answered` holds each stamp once, in order.
             continue;
         };
-        if let Some(mut alt) = before.filter(|_| a.output.tau != recorded) {
+        let differs = recorded.is_some_and(|tau| a.output.tau != tau);
+        if let Some(mut alt) = before.filter(|_| differs) {
             // The node may have gone stale on its own clock: replay this state as the first
             // after a silence (any time past the timeout will do: only "stale" matters).
             if !alt.is_stale() && alt.check_stale(f64::INFINITY) {
-                if let Some(b) = alt.measurement(stamp, state.m, now) {
-                    if b.output.tau == recorded {
+                if let Some(b) = alt.measurement(stamp, m, now) {
+                    if Some(b.output.tau) == recorded {
                         *logic = alt;
                         a = b;
                         r.inferred_restarts += 1;
@@ -105,7 +109,7 @@ pub fn replay(
         }
         r.answers.push(ReplayedAnswer {
             stamp,
-            m: state.m,
+            m,
             recorded,
             replayed: a.output,
             mode_changed: a.mode_changed,
@@ -118,9 +122,11 @@ pub fn replay(
 mod tests {
     use super::*;
     use crate::replay::compare::{answered, compare};
+    use crate::replay::recorded::RecordedState;
     use fjr_core::config::CONTROLLER_PARAMS;
     use fjr_core::controller::Controller;
     use fjr_core::params::ParamSet;
+    use std::collections::BTreeMap;
 
     const MS: Stamp = 1_000_000;
 
@@ -143,6 +149,21 @@ mod tests {
     }
 
     type Run = (BTreeMap<Stamp, RecordedState>, Vec<(Stamp, Vector2<f64>)>);
+
+    /// The answered states of a run: its commands' stamps with their states.
+    fn of(
+        states: &BTreeMap<Stamp, RecordedState>,
+        cmds: &[(Stamp, Vector2<f64>)],
+    ) -> Vec<AnsweredState> {
+        answered(cmds)
+            .into_iter()
+            .map(|(stamp, tau)| AnsweredState {
+                stamp,
+                recorded: Some(tau),
+                state: states.get(&stamp).map(|s| s.m),
+            })
+            .collect()
+    }
 
     /// A node run: the logic answering `stamps` (in ms) as a node would, with `stale_before`
     /// periods at which it went stale on its own clock; returns the states and the commands.
@@ -178,8 +199,7 @@ mod tests {
         let (states, cmds) = recorded_run(&stamps, &[]);
         let r = replay(
             &mut logic(),
-            &states,
-            &answered(&cmds),
+            &of(&states, &cmds),
             Options {
                 infer_restarts: false,
             },
@@ -190,7 +210,7 @@ mod tests {
         let c = compare(
             r.answers
                 .iter()
-                .map(|a| (a.stamp, a.recorded, a.replayed.tau)),
+                .map(|a| (a.stamp, a.recorded.unwrap(), a.replayed.tau)),
             0.0,
         );
         assert_eq!((c.differing, c.beyond), (0, 0), "{c:?}");
@@ -203,10 +223,9 @@ mod tests {
     fn a_restart_the_stamps_do_not_show_is_inferred_from_the_commands() {
         let stamps: Vec<Stamp> = (0..80).collect();
         let (states, cmds) = recorded_run(&stamps, &[30]);
-        let a = answered(&cmds);
+        let a = of(&states, &cmds);
         let plain = replay(
             &mut logic(),
-            &states,
             &a,
             Options {
                 infer_restarts: false,
@@ -216,7 +235,7 @@ mod tests {
             plain
                 .answers
                 .iter()
-                .map(|a| (a.stamp, a.recorded, a.replayed.tau)),
+                .map(|a| (a.stamp, a.recorded.unwrap(), a.replayed.tau)),
             0.0,
         );
         assert_eq!(
@@ -226,7 +245,6 @@ mod tests {
         );
         let inferred = replay(
             &mut logic(),
-            &states,
             &a,
             Options {
                 infer_restarts: true,
@@ -237,7 +255,7 @@ mod tests {
             inferred
                 .answers
                 .iter()
-                .map(|a| (a.stamp, a.recorded, a.replayed.tau)),
+                .map(|a| (a.stamp, a.recorded.unwrap(), a.replayed.tau)),
             0.0,
         );
         assert_eq!(c.differing, 0);
@@ -250,8 +268,7 @@ mod tests {
         states.remove(&(5 * MS));
         let r = replay(
             &mut logic(),
-            &states,
-            &answered(&cmds),
+            &of(&states, &cmds),
             Options {
                 infer_restarts: true,
             },
@@ -261,7 +278,7 @@ mod tests {
         let c = compare(
             r.answers
                 .iter()
-                .map(|a| (a.stamp, a.recorded, a.replayed.tau)),
+                .map(|a| (a.stamp, a.recorded.unwrap(), a.replayed.tau)),
             0.0,
         );
         assert_eq!(c.first_beyond.unwrap().stamp, 6 * MS);
@@ -287,8 +304,7 @@ mod tests {
         let mut what_if = ControllerLogic::new(&p).unwrap();
         let r = replay(
             &mut what_if,
-            &states,
-            &answered(&cmds),
+            &of(&states, &cmds),
             Options {
                 infer_restarts: false,
             },
@@ -296,7 +312,7 @@ mod tests {
         let c = compare(
             r.answers
                 .iter()
-                .map(|a| (a.stamp, a.recorded, a.replayed.tau)),
+                .map(|a| (a.stamp, a.recorded.unwrap(), a.replayed.tau)),
             0.0,
         );
         assert_eq!(c.periods, 50);

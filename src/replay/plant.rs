@@ -17,6 +17,7 @@
 //! there; in realtime a lost state cannot be told from a late period, and the comparison shows it).
 //! `use_sim_time` runs (several steps per `/clock` jump) are not replayed.
 
+use super::answered::on_period_grid;
 use super::recorded::RecordedState;
 use super::Stamp;
 use fjr_core::config::PlantSettings;
@@ -57,16 +58,6 @@ fn state_of(s: &RecordedState) -> FjrState {
         theta: s.m.theta,
         dtheta: s.m.dtheta,
     }
-}
-
-/// True when every stamp is a whole number of periods `dt` (rounded to ns as the plant stamps
-/// them): the stamps of a lockstep run, k·dt, where a gap is a state missing from the bag. Realtime
-/// stamps (wall-clock ns) are not.
-pub fn on_period_grid(stamps: impl IntoIterator<Item = Stamp>, dt: f64) -> bool {
-    stamps.into_iter().all(|s| {
-        let k = (s as f64 * 1e-9 / dt).round();
-        (k * dt * 1e9).round() as Stamp == s
-    })
 }
 
 /// Replays `states` (by stamp, each with its applied τ) through a plant built from `settings`.
@@ -150,16 +141,6 @@ mod tests {
     use fjr_core::config::PLANT_PARAMS;
     use fjr_core::controller::Measurement;
     use fjr_core::params::{ParamSet, ParamValue};
-
-    #[test]
-    fn lockstep_stamps_are_on_the_period_grid() {
-        assert!(on_period_grid(
-            [0, 1_000_000, 7_000_000, 12_345_000_000],
-            1e-3
-        ));
-        assert!(!on_period_grid([1_700_000_000_123_456_789], 1e-3));
-        assert!(on_period_grid([0, 3_333_333, 6_666_667], 1.0 / 300.0));
-    }
 
     fn settings(lockstep: bool) -> PlantSettings {
         let mut p = ParamSet::defaults(PLANT_PARAMS);
