@@ -201,6 +201,10 @@ fn a_lockstep_bag_replays_bit_for_bit_through_controller_and_plant() {
         o.contains("identical: 8600 of 8600 periods equal bit for bit"),
         "{o}"
     );
+    assert!(
+        o.contains("unsaturated τ): 8600 of 8600 answers identical"),
+        "{o}"
+    );
     assert!(o.contains("modes recorded (fjr/controller/state): vibration_suppression (0.0000 s) -> transition (7.0320 s) -> compliance (7.0330 s) -> transition (8.4730 s) -> vibration_suppression (8.5830 s)"), "{o}");
     assert!(o.contains("— the same"), "{o}");
     assert!(o.contains("reproduced bit for bit"), "{o}");
@@ -230,7 +234,7 @@ fn a_lockstep_bag_replays_bit_for_bit_through_controller_and_plant() {
     let (o, e) = text(&out);
     assert_eq!(out.status.code(), Some(0), "{o}\n{e}");
     assert!(
-        o.contains("8600 recorded states replayed from the initial state, 0 of them braked"),
+        o.contains("8600 recorded states replayed from the first, 0 of them braked"),
         "{o}"
     );
     assert!(

@@ -131,11 +131,11 @@ fn replay_controller(
             r.missing_states.len()
         );
     }
-    if r.restarts + r.inferred_restarts > 0 {
+    if r.restarts + r.inferred_restarts + r.not_restarted > 0 {
         println!(
-            "  controller restarts after a stale state stream: {} from gaps in the stamps, {} \
-             found from the commands",
-            r.restarts, r.inferred_restarts
+            "  controller restarts after a stale state stream: {} at silences in the stamps, {} \
+             found from the commands; {} silences the node did not count (held off the CPU itself)",
+            r.restarts, r.inferred_restarts, r.not_restarted
         );
     }
     let Some(t0) = r.answers.first().map(|a| a.stamp) else {
@@ -155,6 +155,14 @@ fn replay_controller(
         args.tolerance,
     );
     print!("{}", text::comparison(&c, "τ", "N·m", t0));
+    if r.terms_compared > 0 {
+        println!(
+            "  the controller's published terms (fjr/controller/state: ω, e_o, θ̂_d, estimates, \
+             unsaturated τ): {} of {} answers identical",
+            r.terms_compared - r.terms_differ,
+            r.terms_compared
+        );
+    }
     let timed: Vec<(f64, Mode)> = rec
         .controller_states
         .iter()
@@ -194,7 +202,8 @@ fn replay_controller(
         })
         .collect();
     write_outputs(args, p, &samples, "controller")?;
-    let same = c.within() && modes.same();
+    // Bit for bit means the terms too (a saturated τ can hide a difference in them).
+    let same = c.within() && modes.same() && (args.tolerance > 0.0 || r.terms_differ == 0);
     print!("{}", text::verdict(same, args.tolerance));
     Ok(exit(same))
 }
@@ -208,15 +217,38 @@ fn replay_plant(
     let settings = PlantSettings::from_params(&p.plant).map_err(BadConfig::new)?;
     let dt = settings.shared.dt();
     let states: Vec<_> = rec.states.iter().map(|(s, st)| (*s, *st)).collect();
-    let r = plant::replay(settings, &states);
+    // Evidence of every state the plant published: the controller's answers and every stamp on
+    // any state topic.
+    let mut published: Vec<f64> = rec.controller_states.iter().map(|c| c.0).collect();
+    published.extend(rec.seen_stamps.iter().map(|s| stamp_secs(*s)));
+    published.sort_by(f64::total_cmp);
+    let r = plant::replay(settings, &states, &published, !what_if);
     if what_if {
         what_if_line("plant");
     }
     println!(
-        "  {} recorded states replayed from the initial state, {} of them braked steps",
+        "  {} recorded states replayed from the first, {} of them braked steps",
         r.periods.len(),
         r.braked
     );
+    if r.initial_offset == 0.0 {
+        println!("  the bag starts at the configured initial state");
+    } else {
+        println!(
+            "  the bag starts {:e} away from the configured initial state (max over q, q̇, θ, θ̇), \
+             {:.4} s of scenario time after the release: replayed from there",
+            r.initial_offset,
+            r.first_period as f64 * dt
+        );
+    }
+    if r.gaps > 0 {
+        println!(
+            "  the bag misses {} plant state(s) (a lockstep gap, or stamps on other topics): \
+             replayed in {} pieces, each from its first recorded state",
+            r.gaps,
+            r.restarts.len() + 1
+        );
+    }
     let Some(t0) = r.periods.first().map(|p| p.stamp) else {
         return Err(BadConfig::new(format!(
             "bag {}: no plant states to replay",

@@ -16,7 +16,7 @@
 use super::compare::answered;
 use super::recorded::Recording;
 use super::Stamp;
-use fjr_core::controller::Measurement;
+use fjr_core::controller::{Measurement, Output};
 use fjr_core::nalgebra::Vector2;
 use fjr_msgs::Time;
 use std::collections::{BTreeMap, HashMap};
@@ -32,6 +32,30 @@ pub struct AnsweredState {
     /// The state answered (the plant's, else the controller's state's measurement), None if the bag
     /// holds neither: it cannot be fed.
     pub state: Option<Measurement>,
+    /// The answer's output as `fjr/controller/state` recorded it (its terms: ω, e_o, θ̂_d, the
+    /// unsaturated τ, …), if the bag has it.
+    pub output: Option<Output>,
+}
+
+/// The recorded answer's published terms equal the replayed ones (bit for bit): what a saturated
+/// τ hides (an observer restarted, or not) shows here.
+pub fn same_terms(recorded: &Output, replayed: &Output) -> bool {
+    let (a, b) = (&recorded.terms, &replayed.terms);
+    recorded.tau == replayed.tau
+        && recorded.mode == replayed.mode
+        && a.omega == b.omega
+        && a.omega_raw == b.omega_raw
+        && a.beta == b.beta
+        && a.e_q == b.e_q
+        && a.s == b.s
+        && a.theta_d == b.theta_d
+        && a.theta_hat_d == b.theta_hat_d
+        && a.e_o == b.e_o
+        && a.e_s == b.e_s
+        && a.p_q == b.p_q
+        && a.p_theta == b.p_theta
+        && a.p_theta_o == b.p_theta_o
+        && a.tau_unsaturated == b.tau_unsaturated
 }
 
 /// A stamp as the controller writes it into `fjr/controller/state`.
@@ -53,9 +77,9 @@ pub fn on_period_grid(stamps: impl IntoIterator<Item = Stamp>, dt: f64) -> bool 
 pub fn answered_states(rec: &Recording, dt: f64) -> Vec<AnsweredState> {
     let commands: BTreeMap<Stamp, Vector2<f64>> = answered(&rec.commands).into_iter().collect();
     // The controller's states by the bits of their stamp (first of each).
-    let mut terms: HashMap<u64, (Measurement, Vector2<f64>)> = HashMap::new();
+    let mut terms: HashMap<u64, (Measurement, Output)> = HashMap::new();
     for (t, m, out) in &rec.controller_states {
-        terms.entry(t.to_bits()).or_insert((*m, out.tau));
+        terms.entry(t.to_bits()).or_insert((*m, *out));
     }
     let mut stamps: Vec<Stamp> = commands.keys().copied().collect();
     stamps.extend(
@@ -81,8 +105,9 @@ pub fn answered_states(rec: &Recording, dt: f64) -> Vec<AnsweredState> {
             let t = terms.get(&stamp_secs(stamp).to_bits());
             AnsweredState {
                 stamp,
-                recorded: commands.get(&stamp).copied().or(t.map(|t| t.1)),
+                recorded: commands.get(&stamp).copied().or(t.map(|t| t.1.tau)),
                 state: rec.states.get(&stamp).map(|s| s.m).or(t.map(|t| t.0)),
+                output: t.map(|t| t.1),
             }
         })
         .collect()
@@ -92,7 +117,7 @@ pub fn answered_states(rec: &Recording, dt: f64) -> Vec<AnsweredState> {
 mod tests {
     use super::*;
     use crate::replay::recorded::{RecordedState, StateSource};
-    use fjr_core::controller::{Mode, Output};
+    use fjr_core::controller::Mode;
 
     fn m(x: f64) -> Measurement {
         Measurement {
@@ -128,6 +153,7 @@ mod tests {
                 .collect(),
             source: StateSource::Dynamic,
             state_topics: vec![],
+            seen_stamps: vec![],
             commands: commands
                 .iter()
                 .map(|&s| (s, Vector2::new(s as f64, 1.0)))
@@ -166,6 +192,18 @@ mod tests {
         );
         assert!(a.iter().all(|a| a.state.is_some()));
         assert_eq!(a[3].state, Some(m(3e6)), "the plant's state first");
+    }
+
+    #[test]
+    fn terms_compare_what_a_saturated_torque_hides() {
+        let a = out(30.0);
+        let mut b = a;
+        assert!(same_terms(&a, &b));
+        b.terms.e_o.x = 1e-300;
+        assert!(!same_terms(&a, &b), "the same τ, another observer error");
+        let mut c = a;
+        c.tau.y = 1.0;
+        assert!(!same_terms(&a, &c));
     }
 
     #[test]

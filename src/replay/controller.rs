@@ -11,7 +11,10 @@
 //! the CPU for `state_timeout`: its next state is only one period later in simulated time). Such a
 //! restart is found from the commands instead ([`Options::infer_restarts`]): where the replayed
 //! command differs from the recorded one, the period is replayed once more as the first after a
-//! stale stream, and taken if that reproduces the recorded command bit for bit.
+//! stale stream, and taken if that reproduces the recorded command bit for bit. The other way
+//! round too: a silence in the stamps that the node did not count (it was held off the CPU itself,
+//! `ControllerLogic::held_off`, as when a whole loaded machine stalls) is replayed without the
+//! restart where that reproduces the command.
 //!
 //! **What cannot be replayed:** a state the controller received but did not answer leaves no
 //! command in the bag: an older stamp than the last answered (out of order, ignored), or a resend
@@ -20,7 +23,7 @@
 //! (the recorder lost it) cannot be fed: it is counted, and the next state integrates over one more
 //! period than the node did, so that answer differs.
 
-use super::answered::AnsweredState;
+use super::answered::{same_terms, AnsweredState};
 use super::Stamp;
 use fjr_controller_node::logic::ControllerLogic;
 use fjr_core::controller::{Measurement, Mode, Output};
@@ -61,6 +64,14 @@ pub struct ControllerReplay {
     pub restarts: usize,
     /// Restarts found from the commands (see [`Options::infer_restarts`]).
     pub inferred_restarts: usize,
+    /// Answers whose published terms (`fjr/controller/state`) the bag holds, and how many of them
+    /// the replay does not reproduce bit for bit.
+    pub terms_compared: usize,
+    /// See [`ControllerReplay::terms_compared`].
+    pub terms_differ: usize,
+    /// Silences in the stamps after which the commands show the node did not restart (it was held
+    /// off the CPU itself and did not count that time, `ControllerLogic::held_off`).
+    pub not_restarted: usize,
 }
 
 /// Replays the `answered` states ([`super::answered::answered_states`]) through `logic`.
@@ -77,6 +88,7 @@ pub fn replay(
         stamp,
         recorded,
         state,
+        output,
     } in answered
     {
         let Some(m) = state else {
@@ -85,7 +97,8 @@ pub fn replay(
         };
         let now = (stamp - t0) as f64 * 1e-9;
         let before = opts.infer_restarts.then(|| logic.clone());
-        if logic.check_stale(now) {
+        let stale = logic.check_stale(now);
+        if stale {
             r.restarts += 1;
         }
         let Some(mut a) = logic.measurement(stamp, m, now) else {
@@ -93,20 +106,33 @@ pub fn replay(
             // stale) is refused, and `answered` holds each stamp once, in order.
             continue;
         };
-        let differs = recorded.is_some_and(|tau| a.output.tau != tau);
+        // The answer as recorded: its τ, and its published terms where the bag has them (a
+        // saturated τ hides an observer that restarted, or did not).
+        let matches = |out: &Output| {
+            recorded.map_or(true, |tau| out.tau == tau)
+                && output.map_or(true, |rec| same_terms(&rec, out))
+        };
+        let differs = !matches(&a.output);
         if let Some(mut alt) = before.filter(|_| differs) {
-            // The node may have gone stale on its own clock: replay this state as the first
-            // after a silence (any time past the timeout will do: only "stale" matters).
-            if !alt.is_stale() && alt.check_stale(f64::INFINITY) {
-                if let Some(b) = alt.measurement(stamp, m, now) {
-                    if Some(b.output.tau) == recorded {
-                        *logic = alt;
-                        a = b;
+            // The node's stale clock may have disagreed with the stamps: replay this state the
+            // other way (as the first after a silence, any time past the timeout will do; or, where
+            // the stamps say stale, as the node held off the CPU that did not count the silence).
+            let other_way = stale || (!alt.is_stale() && alt.check_stale(f64::INFINITY));
+            if let Some(b) = alt.measurement(stamp, m, now).filter(|_| other_way) {
+                if matches(&b.output) {
+                    *logic = alt;
+                    a = b;
+                    if stale {
+                        r.restarts -= 1;
+                        r.not_restarted += 1;
+                    } else {
                         r.inferred_restarts += 1;
                     }
                 }
             }
         }
+        r.terms_compared += usize::from(output.is_some());
+        r.terms_differ += usize::from(output.is_some_and(|rec| !same_terms(&rec, &a.output)));
         r.answers.push(ReplayedAnswer {
             stamp,
             m,
@@ -161,6 +187,7 @@ mod tests {
                 stamp,
                 recorded: Some(tau),
                 state: states.get(&stamp).map(|s| s.m),
+                output: None,
             })
             .collect()
     }
@@ -254,6 +281,41 @@ mod tests {
         let c = compare(
             inferred
                 .answers
+                .iter()
+                .map(|a| (a.stamp, a.recorded.unwrap(), a.replayed.tau)),
+            0.0,
+        );
+        assert_eq!(c.differing, 0);
+    }
+
+    #[test]
+    fn a_silence_the_node_did_not_count_is_replayed_without_the_restart() {
+        // 0.3 s between stamps 49 and 350, but the node was held off the CPU meanwhile: no restart.
+        let mut node = logic();
+        let (mut states, mut cmds) = (BTreeMap::new(), Vec::new());
+        for k in (0..50).chain(350..400) {
+            let now = k as f64 * 1e-3;
+            if k == 350 {
+                node.held_off(0.3, now);
+            }
+            assert!(!node.check_stale(now));
+            let s = state(k);
+            cmds.push((
+                k * MS,
+                node.measurement(k * MS, s.m, now).unwrap().output.tau,
+            ));
+            states.insert(k * MS, s);
+        }
+        let r = replay(
+            &mut logic(),
+            &of(&states, &cmds),
+            Options {
+                infer_restarts: true,
+            },
+        );
+        assert_eq!((r.restarts, r.not_restarted), (0, 1));
+        let c = compare(
+            r.answers
                 .iter()
                 .map(|a| (a.stamp, a.recorded.unwrap(), a.replayed.tau)),
             0.0,

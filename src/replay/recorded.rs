@@ -48,6 +48,9 @@ pub struct Recording {
     pub source: StateSource,
     /// The absolute names of the state topics used.
     pub state_topics: Vec<String>,
+    /// Every stamp any state topic holds, complete or not (a state whose `joint_states` a recorder
+    /// lost still shows on `motor_states`): evidence of states the plant published.
+    pub seen_stamps: Vec<Stamp>,
     /// `fjr/torque_cmd`: (stamp of the state answered, τ), in bag order.
     pub commands: Vec<(Stamp, Vector2<f64>)>,
     /// `fjr/controller/mode`, in bag order.
@@ -191,6 +194,7 @@ impl Recording {
             ))
         };
         let mut states = BTreeMap::new();
+        let mut seen = std::collections::BTreeSet::new();
         let (source, state_topics) = if bag.has(&t.dynamic) {
             for (i, (_, m)) in bag
                 .decode_all::<DynamicJointState>(&t.dynamic)?
@@ -227,6 +231,7 @@ impl Recording {
                 let f = wrench_force(m, BASE_FRAME).map_err(|e| bad(&t.wrench, i, &e))?;
                 first(&mut wrench, ns(&m.header.stamp), f);
             }
+            seen.extend(link.keys().chain(motor.keys()).chain(wrench.keys()));
             for (stamp, (q, dq)) in link {
                 if let (Some(((theta, dtheta), tau)), Some(f_e)) =
                     (motor.get(&stamp), wrench.get(&stamp))
@@ -275,6 +280,7 @@ impl Recording {
             states,
             source,
             state_topics,
+            seen_stamps: seen.into_iter().collect(),
             commands,
             modes,
             controller_states,
