@@ -397,6 +397,58 @@ fn bags_it_cannot_use_are_refused_with_exit_code_2() {
         &fjr(&["replay", states_only.to_str().unwrap(), "--node", "plant"]),
         &["no plant states: replay needs /dynamic_joint_states (or /joint_states + /motor_states + /fjr/wrench);"],
     );
+    // A topic of another type, and a message an fjr node would reject (a NaN in the state).
+    let odd = tmp("odd-type");
+    let mut w = BagWriter::create(
+        &odd,
+        &[(
+            catalogue::CONTROLLER_MODE.info,
+            "/fjr/torque_cmd".to_string(),
+        )],
+    )
+    .unwrap();
+    w.write(0, 1, &to_cdr(&StringMsg::from("x")).unwrap())
+        .unwrap();
+    w.finish().unwrap();
+    assert_refused(
+        &fjr(&["replay", odd.to_str().unwrap()]),
+        &["topic /fjr/torque_cmd has type std_msgs/msg/String, expected sensor_msgs/msg/JointState"],
+    );
+    let nan = tmp("nan");
+    let mut w = BagWriter::create(
+        &nan,
+        &[(
+            catalogue::DYNAMIC_JOINT_STATES.info,
+            "/dynamic_joint_states".to_string(),
+        )],
+    )
+    .unwrap();
+    let state = PlantState {
+        q: fjr_core::nalgebra::Vector2::new(f64::NAN, 0.0),
+        dq: Default::default(),
+        spring: Default::default(),
+        theta: Default::default(),
+        dtheta: Default::default(),
+        tau: Default::default(),
+        f_e: Default::default(),
+    };
+    w.write(
+        0,
+        1,
+        &to_cdr(&dynamic_joint_state(Time::ZERO, &state)).unwrap(),
+    )
+    .unwrap();
+    w.finish().unwrap();
+    assert_refused(
+        &fjr(&["replay", nan.to_str().unwrap(), "--node", "plant"]),
+        &[
+            "message 1 of /dynamic_joint_states is not a valid fjr message",
+            "non-finite",
+        ],
+    );
+    for d in [&odd, &nan] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
     // Bad arguments.
     let b = bag.to_str().unwrap();
     assert_refused(
