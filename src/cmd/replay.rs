@@ -74,20 +74,18 @@ pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
 }
 
 fn what_if_line(node: &str) {
-    println!(
-        "  open-loop what-if: these {node} parameters (-p) on the recorded {}, not the run they \
-         would have made (the recorded arm did not feel these {})",
-        if node == "controller" {
-            "states"
-        } else {
-            "torques"
-        },
-        if node == "controller" {
-            "commands"
-        } else {
-            "parameters"
-        },
-    );
+    if node == "controller" {
+        println!(
+            "  open-loop what-if: these controller parameters (-p) on the recorded states, not the \
+             run they would have made (the recorded arm never felt these commands); restarts where \
+             the recorded run's were"
+        );
+    } else {
+        println!(
+            "  open-loop what-if: this plant (-p) under the recorded torques and forces, not the run \
+             it would have made (the controller never saw these states)"
+        );
+    }
 }
 
 fn replay_controller(
@@ -101,11 +99,32 @@ fn replay_controller(
     let mut logic = ControllerLogic::from_settings(settings);
     let dt = logic.settings().controller.dt;
     let answered = answered_states(rec, dt);
+    // A what-if follows the recorded run's stale streams: where a replay with the recording's
+    // parameters (the files, without -p) restarted the controller.
+    let baseline = if what_if {
+        let recorded = crate::ParamArgs {
+            params_file: args.params.params_file.clone(),
+            param: Vec::new(),
+        }
+        .resolve()?;
+        let s = ControllerSettings::from_params(&recorded.controller).map_err(BadConfig::new)?;
+        let opts = controller::Options {
+            infer_restarts: true,
+            restarts: None,
+        };
+        Some(
+            controller::replay(&mut ControllerLogic::from_settings(s), &answered, opts)
+                .restarted_at(),
+        )
+    } else {
+        None
+    };
     let r = controller::replay(
         &mut logic,
         &answered,
         controller::Options {
             infer_restarts: !what_if,
+            restarts: baseline.as_ref(),
         },
     );
     if what_if {

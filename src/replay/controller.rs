@@ -28,6 +28,7 @@ use super::Stamp;
 use fjr_controller_node::logic::ControllerLogic;
 use fjr_core::controller::{Measurement, Mode, Output};
 use fjr_core::nalgebra::Vector2;
+use std::collections::BTreeSet;
 
 /// One answered state as replayed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,14 +44,20 @@ pub struct ReplayedAnswer {
     pub replayed: Output,
     /// The replayed mode when it changed with this answer.
     pub mode_changed: Option<Mode>,
+    /// The replayed controller restarted with this answer (after a stale stream).
+    pub restarted: bool,
 }
 
 /// How to replay.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Options {
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Options<'a> {
     /// Look for restarts the stamps do not show (see the module); only meaningful when the
     /// controller's parameters are the recording's.
     pub infer_restarts: bool,
+    /// Restart exactly at these stamps and nowhere else (the restarts a replay with the recording's
+    /// parameters found, [`ControllerReplay::restarted_at`]): a what-if with other gains follows
+    /// the recorded run's stale streams, which its commands cannot show.
+    pub restarts: Option<&'a BTreeSet<Stamp>>,
 }
 
 /// The result of a controller replay.
@@ -72,6 +79,17 @@ pub struct ControllerReplay {
     /// Silences in the stamps after which the commands show the node did not restart (it was held
     /// off the CPU itself and did not count that time, `ControllerLogic::held_off`).
     pub not_restarted: usize,
+}
+
+impl ControllerReplay {
+    /// The stamps of the answers the controller restarted with.
+    pub fn restarted_at(&self) -> BTreeSet<Stamp> {
+        self.answers
+            .iter()
+            .filter(|a| a.restarted)
+            .map(|a| a.stamp)
+            .collect()
+    }
 }
 
 /// Replays the `answered` states ([`super::answered::answered_states`]) through `logic`.
@@ -97,10 +115,17 @@ pub fn replay(
         };
         let now = (stamp - t0) as f64 * 1e-9;
         let before = opts.infer_restarts.then(|| logic.clone());
-        let stale = logic.check_stale(now);
+        let stale = match opts.restarts {
+            // As given: nothing else makes it stale.
+            Some(at) => {
+                at.contains(&stamp) && (logic.is_stale() || logic.check_stale(f64::INFINITY))
+            }
+            None => logic.check_stale(now),
+        };
         if stale {
             r.restarts += 1;
         }
+        let mut restarted = logic.is_stale();
         let Some(mut a) = logic.measurement(stamp, m, now) else {
             // Not answered although the node answered it: only an older stamp (or a resend while
             // stale) is refused, and `answered` holds each stamp once, in order.
@@ -118,10 +143,12 @@ pub fn replay(
             // other way (as the first after a silence, any time past the timeout will do; or, where
             // the stamps say stale, as the node held off the CPU that did not count the silence).
             let other_way = stale || (!alt.is_stale() && alt.check_stale(f64::INFINITY));
+            let alt_restarted = alt.is_stale();
             if let Some(b) = alt.measurement(stamp, m, now).filter(|_| other_way) {
                 if matches(&b.output) {
                     *logic = alt;
                     a = b;
+                    restarted = alt_restarted;
                     if stale {
                         r.restarts -= 1;
                         r.not_restarted += 1;
@@ -139,6 +166,7 @@ pub fn replay(
             recorded,
             replayed: a.output,
             mode_changed: a.mode_changed,
+            restarted,
         });
     }
     r
@@ -229,6 +257,7 @@ mod tests {
             &of(&states, &cmds),
             Options {
                 infer_restarts: false,
+                restarts: None,
             },
         );
         assert_eq!(r.answers.len(), stamps.len());
@@ -256,6 +285,7 @@ mod tests {
             &a,
             Options {
                 infer_restarts: false,
+                restarts: None,
             },
         );
         let c = compare(
@@ -275,6 +305,7 @@ mod tests {
             &a,
             Options {
                 infer_restarts: true,
+                restarts: None,
             },
         );
         assert_eq!((inferred.restarts, inferred.inferred_restarts), (0, 1));
@@ -311,6 +342,7 @@ mod tests {
             &of(&states, &cmds),
             Options {
                 infer_restarts: true,
+                restarts: None,
             },
         );
         assert_eq!((r.restarts, r.not_restarted), (0, 1));
@@ -333,6 +365,7 @@ mod tests {
             &of(&states, &cmds),
             Options {
                 infer_restarts: true,
+                restarts: None,
             },
         );
         assert_eq!(r.missing_states, [5 * MS]);
@@ -354,6 +387,36 @@ mod tests {
     }
 
     #[test]
+    fn a_what_if_restarts_where_the_recorded_run_did() {
+        let stamps: Vec<Stamp> = (0..80).collect();
+        let (states, cmds) = recorded_run(&stamps, &[30]);
+        let a = of(&states, &cmds);
+        let base = replay(
+            &mut logic(),
+            &a,
+            Options {
+                infer_restarts: true,
+                restarts: None,
+            },
+        );
+        let at = base.restarted_at();
+        assert_eq!(at, BTreeSet::from([30 * MS]));
+        // The recorded gains, forced to those restarts: the recorded run again.
+        let forced = replay(
+            &mut logic(),
+            &a,
+            Options {
+                infer_restarts: false,
+                restarts: Some(&at),
+            },
+        );
+        assert_eq!(forced.restarted_at(), at);
+        for (f, b) in forced.answers.iter().zip(&base.answers) {
+            assert_eq!(f.replayed, b.replayed);
+        }
+    }
+
+    #[test]
     fn other_gains_change_the_commands() {
         let stamps: Vec<Stamp> = (0..50).collect();
         let (states, cmds) = recorded_run(&stamps, &[]);
@@ -369,6 +432,7 @@ mod tests {
             &of(&states, &cmds),
             Options {
                 infer_restarts: false,
+                restarts: None,
             },
         );
         let c = compare(
