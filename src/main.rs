@@ -34,6 +34,8 @@ enum Cmd {
     Params,
     /// Record every fjr topic into a rosbag2 MCAP bag (Jazzy format), natively (no Python).
     Record(RecordArgs),
+    /// Run a grid or Monte Carlo sweep of the offline loop (a robustness map): one CSV row per run.
+    Sweep(SweepArgs),
 }
 
 /// The configuration options of `sim`, `check-gains` and `launch`.
@@ -126,6 +128,28 @@ struct RecordArgs {
     topics: Vec<String>,
 }
 
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// The sweep spec (YAML; its params_files are relative to its folder). See README, "fjr sweep".
+    spec: PathBuf,
+    /// Result CSV (default: the spec's name with .csv, in the current folder). Written as
+    /// OUT.partial while running; an interrupted sweep resumes from it.
+    #[arg(short = 'o', long)]
+    out: Option<PathBuf>,
+    /// Worker threads (0: one per CPU).
+    #[arg(short = 'j', long, default_value_t = 0)]
+    jobs: usize,
+    /// Discard an earlier partial or finished result and start over.
+    #[arg(long)]
+    fresh: bool,
+    /// Stop once this many runs are done in this call (run again to resume).
+    #[arg(long = "stop-after", value_name = "N")]
+    stop_after: Option<usize>,
+    /// Rows written to the partial file per write.
+    #[arg(long, default_value_t = 32)]
+    batch: usize,
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.cmd {
@@ -135,6 +159,7 @@ fn main() -> ExitCode {
         Some(Cmd::CheckGains(args)) => cmd::check_gains::run(&args),
         Some(Cmd::Params) => cmd::params::run(),
         Some(Cmd::Record(args)) => cmd::record::run(args),
+        Some(Cmd::Sweep(args)) => cmd::sweep::run(&args),
     };
     cmd::exit(result)
 }

@@ -36,6 +36,7 @@
 //!   paper's passivity inequality, Eq.(50), evaluated on a run.
 #![warn(missing_docs)]
 
+pub mod columns;
 pub mod config;
 pub mod controller;
 pub mod force;

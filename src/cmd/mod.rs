@@ -7,6 +7,7 @@ pub mod launch;
 pub mod params;
 pub mod record;
 pub mod sim;
+pub mod sweep;
 
 use crate::ParamArgs;
 use fjr_core::config::ScenarioParams;
@@ -63,43 +64,19 @@ pub fn exit(result: anyhow::Result<ExitCode>) -> ExitCode {
 }
 
 /// `(name, raw value)` overrides of one node.
-pub type Overrides = Vec<(String, String)>;
+pub use fjr_sweep::params::Overrides;
 
 impl ParamArgs {
     /// Splits the `-p NODE:NAME:=VALUE` overrides into (plant, controller) lists.
     pub fn split_overrides(&self) -> Result<(Overrides, Overrides), BadConfig> {
-        let (mut plant, mut ctrl) = (Vec::new(), Vec::new());
-        for p in &self.param {
-            let malformed = || BadConfig::new(format!("-p {p}: expected NODE:NAME:=VALUE"));
-            let (node, rest) = p.split_once(':').ok_or_else(malformed)?;
-            let (name, value) = rest.split_once(":=").ok_or_else(malformed)?;
-            let ov = (name.to_string(), value.to_string());
-            match node {
-                "plant" => plant.push(ov),
-                "controller" => ctrl.push(ov),
-                "all" => {
-                    plant.push(ov.clone());
-                    ctrl.push(ov);
-                }
-                other => {
-                    return Err(BadConfig::new(format!(
-                        "-p {p}: unknown node '{other}' (plant, controller or all)"
-                    )))
-                }
-            }
-        }
-        Ok((plant, ctrl))
+        fjr_sweep::params::split_overrides(&self.param).map_err(BadConfig::new)
     }
 
-    /// Both nodes' parameters from the files and overrides (in the root namespace).
+    /// Both nodes' parameters from the files and overrides (in the root namespace), resolved by
+    /// `fjr_sweep::params`, as the Python module and `fjr sweep` resolve them.
     pub fn resolve(&self) -> Result<ScenarioParams, BadConfig> {
         let src = ParamSources::from_files(&self.params_file).map_err(BadConfig::new)?;
-        let (plant, ctrl) = self.split_overrides()?;
-        let mut plant_src = src.clone();
-        let mut ctrl_src = src;
-        plant_src.overrides = plant;
-        ctrl_src.overrides = ctrl;
-        ScenarioParams::resolve_each(&plant_src, &ctrl_src, "/").map_err(BadConfig::new)
+        fjr_sweep::params::resolve(&src, &self.param).map_err(BadConfig::new)
     }
 
     /// The params files as the summaries name them: `a.yaml + b.yaml`.
