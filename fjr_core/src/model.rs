@@ -50,10 +50,14 @@ impl FjrParams {
     /// M₁₁ = m₁r₁² + m₂(l₁² + r₂² + 2l₁r₂cos q₂) + I₁ + I₂,
     /// M₁₂ = M₂₁ = m₂(r₂² + l₁r₂cos q₂) + I₂, M₂₂ = m₂r₂² + I₂.
     pub fn inertia(&self, q: &Vector2<f64>) -> Matrix2<f64> {
+        self.inertia_at(q.y.cos())
+    }
+
+    /// [`FjrParams::inertia`] from c₂ = cos q₂.
+    fn inertia_at(&self, c2: f64) -> Matrix2<f64> {
         let (l1, r1, r2) = (self.link_length.x, self.com_distance.x, self.com_distance.y);
         let (m1, m2) = (self.link_mass.x, self.link_mass.y);
         let (i1, i2) = (self.link_inertia.x, self.link_inertia.y);
-        let c2 = q.y.cos();
         let m11 = m1 * r1 * r1 + m2 * (l1 * l1 + r2 * r2 + 2.0 * l1 * r2 * c2) + i1 + i2;
         let m12 = m2 * (r2 * r2 + l1 * r2 * c2) + i2;
         let m22 = m2 * r2 * r2 + i2;
@@ -65,7 +69,12 @@ impl FjrParams {
     /// With h = m₂l₁r₂ sin q₂ the paper's C gives C q̇ = (−2h q̇₁q̇₂ − h q̇₂², h q̇₁²), the same vector as
     /// the Christoffel form (the paper's C is not the skew-symmetric choice, but only C q̇ enters (1)).
     pub fn coriolis(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Vector2<f64> {
-        let h = self.link_mass.y * self.link_length.x * self.com_distance.y * q.y.sin();
+        self.coriolis_at(q.y.sin(), dq)
+    }
+
+    /// [`FjrParams::coriolis`] from s₂ = sin q₂.
+    fn coriolis_at(&self, s2: f64, dq: &Vector2<f64>) -> Vector2<f64> {
+        let h = self.link_mass.y * self.link_length.x * self.com_distance.y * s2;
         Vector2::new(-2.0 * h * dq.x * dq.y - h * dq.y * dq.y, h * dq.x * dq.x)
     }
 
@@ -96,9 +105,13 @@ impl FjrParams {
 
     /// Planar Jacobian J(q) of the tip of link 2 (position (l₁c₁ + l₂c₁₂, l₁s₁ + l₂s₁₂)).
     pub fn jacobian(&self, q: &Vector2<f64>) -> Matrix2<f64> {
+        self.jacobian_at(&Trig::new(q))
+    }
+
+    /// [`FjrParams::jacobian`] from the state's sines and cosines.
+    pub fn jacobian_at(&self, t: &Trig) -> Matrix2<f64> {
         let (l1, l2) = (self.link_length.x, self.link_length.y);
-        let (s1, c1) = q.x.sin_cos();
-        let (s12, c12) = (q.x + q.y).sin_cos();
+        let (s1, c1, s12, c12) = (t.s1, t.c1, t.s12, t.c12);
         Matrix2::new(-l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12)
     }
 
@@ -133,9 +146,48 @@ impl FjrParams {
 /// in Eq.(61). The second and third parameters are both m₂r₂g: the paper's 3-parameter form
 /// lets the adaptation treat the two joints' share of link 2's weight independently.
 pub fn gravity_regressor(q: &Vector2<f64>) -> Matrix2x3<f64> {
-    let c1 = q.x.cos();
-    let c12 = (q.x + q.y).cos();
+    gravity_regressor_at(q.x.cos(), (q.x + q.y).cos())
+}
+
+/// [`gravity_regressor`] from c₁ = cos q₁ and c₁₂ = cos(q₁ + q₂).
+fn gravity_regressor_at(c1: f64, c12: f64) -> Matrix2x3<f64> {
     Matrix2x3::new(c1, c12, 0.0, 0.0, 0.0, c12)
+}
+
+/// The sines and cosines of q₁, q₂ and q₁ + q₂ that M(q), C(q, q̇)q̇, g(q) (Eq.(59)) and J(q) use,
+/// computed once per state: the plant's RK4 evaluates them at every stage, and the trigonometric
+/// functions were most of a simulation's time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trig {
+    /// sin q₁.
+    pub s1: f64,
+    /// cos q₁.
+    pub c1: f64,
+    /// sin q₂.
+    pub s2: f64,
+    /// cos q₂.
+    pub c2: f64,
+    /// sin(q₁ + q₂).
+    pub s12: f64,
+    /// cos(q₁ + q₂).
+    pub c12: f64,
+}
+
+impl Trig {
+    /// The sines and cosines at link position `q`.
+    pub fn new(q: &Vector2<f64>) -> Self {
+        let (s1, c1) = q.x.sin_cos();
+        let (s2, c2) = q.y.sin_cos();
+        let (s12, c12) = (q.x + q.y).sin_cos();
+        Self {
+            s1,
+            c1,
+            s2,
+            c2,
+            s12,
+            c12,
+        }
+    }
 }
 
 /// State of the FJR: link side (q, q̇) and motor side (θ, θ̇) \[rad, rad/s\].
@@ -185,13 +237,27 @@ impl FjrParams {
     ///
     /// M(q)q̈ = K(θ−q) + τ_ext − C(q,q̇)q̇ − D_q q̇ − g(q),   B θ̈ = τ − D_θ θ̇ − K(θ−q).
     pub fn derivative(&self, x: &FjrState, tau: &Vector2<f64>, tau_ext: &Vector2<f64>) -> FjrState {
+        self.derivative_at(&Trig::new(&x.q), x, tau, tau_ext)
+    }
+
+    /// [`FjrParams::derivative`] with the sines and cosines of `x.q` computed once (`t`), for a
+    /// caller that needs them for τ_e too ([`crate::plant::Plant::derivative`]): the same
+    /// expressions, so the same bits, with 3 sincos per evaluation instead of 2 sincos, 3 cos and
+    /// a sin.
+    pub fn derivative_at(
+        &self,
+        t: &Trig,
+        x: &FjrState,
+        tau: &Vector2<f64>,
+        tau_ext: &Vector2<f64>,
+    ) -> FjrState {
         let spring = self.spring_torque(&x.q, &x.theta);
         let rhs = spring + tau_ext
-            - self.coriolis(&x.q, &x.dq)
+            - self.coriolis_at(t.s2, &x.dq)
             - self.link_damping.component_mul(&x.dq)
-            - self.gravity_torque(&x.q);
+            - gravity_regressor_at(t.c1, t.c12) * self.gravity_parameters();
         // M(q) is SPD with a closed-form 2×2 inverse; avoid a general solver on the hot path.
-        let m = self.inertia(&x.q);
+        let m = self.inertia_at(t.c2);
         let det = m.m11 * m.m22 - m.m12 * m.m21;
         let ddq = Vector2::new(
             (m.m22 * rhs.x - m.m12 * rhs.y) / det,

@@ -1,7 +1,7 @@
 //! The simulated plant: the true FJR model, RK4 with substeps, optional joint limits.
 
 use crate::integrator::rk4_step;
-use crate::model::{FjrParams, FjrState};
+use crate::model::{FjrParams, FjrState, Trig};
 use nalgebra::Vector2;
 
 /// Soft joint limits: a stiff unilateral spring-damper beyond \[lower, upper\] (an end stop).
@@ -77,11 +77,13 @@ impl Plant {
     /// State derivative with motor torque `tau` and tip force `f_e` (τ_e = Jᵀ f_e, Eq.(1)).
     pub fn derivative(&self, x: &FjrState, tau: &Vector2<f64>, f_e: &Vector2<f64>) -> FjrState {
         let m = &self.cfg.model;
-        let mut tau_ext = m.external_torque(&x.q, f_e);
+        let t = Trig::new(&x.q);
+        // τ_e = Jᵀ(q) f_e, as FjrParams::external_torque, from the same sines and cosines.
+        let mut tau_ext = m.jacobian_at(&t).transpose() * f_e;
         if let Some(lim) = &self.cfg.joint_limits {
             tau_ext += lim.torque(&x.q, &x.dq);
         }
-        m.derivative(x, tau, &tau_ext)
+        m.derivative_at(&t, x, tau, &tau_ext)
     }
 
     /// Advances one control period `dt` from time `t` with `tau` held constant and the tip force
@@ -157,6 +159,28 @@ mod tests {
             });
         }
         assert!(p.state().q.x < -1e-3);
+    }
+
+    /// The plant computes the sines and cosines of a state once for J(q), M(q), C and g(q); the
+    /// result must be the bits of the separate functions (τ_e = Jᵀf_e, then Eqs.(1)–(2)).
+    #[test]
+    fn shared_trigonometry_gives_the_separate_functions_bits() {
+        let p = Plant::new(cfg());
+        let m = FjrParams::paper();
+        for k in 0..200 {
+            let a = k as f64 * 0.37;
+            let x = FjrState {
+                q: Vector2::new(a.sin() * 3.0, (1.3 * a).cos() * 2.5),
+                dq: Vector2::new(a.cos() * 4.0, -a),
+                theta: Vector2::new(a * 0.1, -a.sin()),
+                dtheta: Vector2::new(1.0 - a, a * 0.5),
+            };
+            let tau = Vector2::new(a - 3.0, 2.0 * a.cos());
+            let f = Vector2::new(1.5 * a.sin(), -2.0);
+            let separate = m.derivative(&x, &tau, &m.external_torque(&x.q, &f));
+            let shared = p.derivative(&x, &tau, &f);
+            assert_eq!(format!("{shared:?}"), format!("{separate:?}"));
+        }
     }
 
     #[test]

@@ -25,21 +25,24 @@ fn main() {
         std::hint::black_box(spec.scenario(i).unwrap());
     }
     let resolve = t.elapsed().as_secs_f64() / runs as f64;
-    println!("threads  runs  seconds  runs/s  runs/s/thread");
+    println!("threads  runs  seconds  runs/s  runs/s/thread  CPU ms/run");
     let mut one = 0.0;
     for threads in [1, ncpu] {
         let pool = engine::pool(threads).unwrap();
+        let cpu0 = cpu_seconds();
         let t = Instant::now();
         let rows = engine::run_rows(&spec, &idx, &pool);
         let s = t.elapsed().as_secs_f64();
+        let cpu = cpu_seconds() - cpu0;
         assert_eq!(rows.len(), runs);
         let rate = runs as f64 / s;
         if threads == 1 {
             one = rate;
         }
         println!(
-            "{threads:>7}  {runs:>4}  {s:>7.2}  {rate:>6.1}  {:>13.1}   (× {:.2} of 1 thread)",
+            "{threads:>7}  {runs:>4}  {s:>7.2}  {rate:>6.1}  {:>13.1}  {:>10.2}   (× {:.2} of 1 thread)",
             rate / threads as f64,
+            cpu * 1e3 / runs as f64,
             rate / one
         );
     }
@@ -47,4 +50,22 @@ fn main() {
         "parameters of one run resolved from the files: {:.0} µs",
         resolve * 1e6
     );
+}
+
+/// CPU time this process has used \[s\] (user + system, from /proc/self/stat; 0 elsewhere): the
+/// cost of a run on a machine shared with other work, next to the wall-clock rate.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // Fields after the command name (which is in parentheses): utime and stime are 14 and 15.
+    let rest = stat.rsplit_once(')').map_or("", |r| r.1);
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    // Linux reports them in clock ticks of 1/100 s (USER_HZ).
+    f.iter().sum::<f64>() / 100.0
 }

@@ -110,11 +110,20 @@ def run_chunk(portable: tuple, runs: list, threads: int = 1) -> list:
     )
 
 
-def _table(text: str):
+def read_results(source):
+    """Reads a sweep's result CSV (a path, or a file object) as the DataFrame :func:`sweep`
+    returns: every number reads back as the very f64 the run computed."""
     import pandas as pd
 
-    # round_trip: every number reads back as the very f64 the run computed.
-    return pd.read_csv(io.StringIO(text), float_precision="round_trip")
+    # pandas < 3 parses floats fast but inexactly unless asked; pandas 3 is exact by default
+    # (and deprecates the argument).
+    if int(pd.__version__.split(".")[0]) < 3:
+        return pd.read_csv(source, float_precision="round_trip")
+    return pd.read_csv(source)
+
+
+def _table(text: str):
+    return read_results(io.StringIO(text))
 
 
 def sweep(
