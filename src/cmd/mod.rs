@@ -8,6 +8,7 @@ pub mod params;
 pub mod record;
 pub mod replay;
 pub mod sim;
+pub mod sweep;
 
 use crate::ParamArgs;
 use fjr_core::config::ScenarioParams;
@@ -81,32 +82,12 @@ fn message(e: &anyhow::Error) -> String {
 }
 
 /// `(name, raw value)` overrides of one node.
-pub type Overrides = Vec<(String, String)>;
+pub use fjr_sweep::params::Overrides;
 
 impl ParamArgs {
     /// Splits the `-p NODE:NAME:=VALUE` overrides into (plant, controller) lists.
     pub fn split_overrides(&self) -> Result<(Overrides, Overrides), BadConfig> {
-        let (mut plant, mut ctrl) = (Vec::new(), Vec::new());
-        for p in &self.param {
-            let malformed = || BadConfig::new(format!("-p {p}: expected NODE:NAME:=VALUE"));
-            let (node, rest) = p.split_once(':').ok_or_else(malformed)?;
-            let (name, value) = rest.split_once(":=").ok_or_else(malformed)?;
-            let ov = (name.to_string(), value.to_string());
-            match node {
-                "plant" => plant.push(ov),
-                "controller" => ctrl.push(ov),
-                "all" => {
-                    plant.push(ov.clone());
-                    ctrl.push(ov);
-                }
-                other => {
-                    return Err(BadConfig::new(format!(
-                        "-p {p}: unknown node '{other}' (plant, controller or all)"
-                    )))
-                }
-            }
-        }
-        Ok((plant, ctrl))
+        fjr_sweep::params::split_overrides(&self.param).map_err(BadConfig::new)
     }
 
     /// Both nodes' parameters from the files and overrides (in the root namespace), the way

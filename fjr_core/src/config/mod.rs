@@ -166,13 +166,23 @@ impl ScenarioParams {
         ns: &str,
     ) -> Result<Self, ParamError> {
         let files = ParamSources::from_files(files)?;
+        Self::from_sources(&files, plant_overrides, controller_overrides, ns)
+    }
+
+    /// [`ScenarioParams::from_files`] of params files already read (a sweep reads them once).
+    pub fn from_sources(
+        files: &ParamSources,
+        plant_overrides: &[(String, String)],
+        controller_overrides: &[(String, String)],
+        ns: &str,
+    ) -> Result<Self, ParamError> {
         let plant = ParamSources {
             overrides: plant_overrides.to_vec(),
             ..files.clone()
         };
         let controller = ParamSources {
             overrides: controller_overrides.to_vec(),
-            ..files
+            ..files.clone()
         };
         Self::resolve_each(&plant, &controller, ns)
     }
