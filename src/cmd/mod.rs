@@ -22,6 +22,8 @@ pub const EXIT_BAD_CONFIG: u8 = 2;
 pub const EXIT_DIVERGED: u8 = 3;
 /// Exit code of any other failure.
 pub const EXIT_FAILURE: u8 = 1;
+/// Exit code of a replay that differs from the recording beyond `--tolerance`.
+pub const EXIT_DIFFERS: u8 = 4;
 
 /// A bad argument or parameter, found before anything ran: `error: ...` and exit code 2.
 #[derive(Debug)]

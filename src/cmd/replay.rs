@@ -18,9 +18,6 @@ use fjr_core::sim::{Sample, Scenario};
 use std::collections::HashMap;
 use std::process::ExitCode;
 
-/// Exit code of a replay that differs from the recording beyond `--tolerance`.
-pub const EXIT_DIFFERS: u8 = 4;
-
 /// Scenario time of each stamp, counted from `t0`: k·dt on a lockstep run's grid of stamps (the
 /// very times `fjr sim` computes, so its CSV and a lockstep replay's are the same), else the stamp
 /// difference in seconds.
@@ -337,7 +334,7 @@ fn exit(same: bool) -> ExitCode {
     if same {
         ExitCode::SUCCESS
     } else {
-        ExitCode::from(EXIT_DIFFERS)
+        ExitCode::from(super::EXIT_DIFFERS)
     }
 }
 
