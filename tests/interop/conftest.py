@@ -16,6 +16,8 @@ import sys
 import time
 from pathlib import Path
 
+import shutil
+
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -41,6 +43,46 @@ SESSION_START = time.monotonic()
 # never hear the SIGINT the tests send it. A handler of our own is reset to the default in children.
 if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+# Tests of the `ros2` command (test_ros2_cli.py) and of the colcon install driven through it
+# (test_workspace.py) carry the marker `requires_ros2`. Without a `ros2` they are skipped, with the
+# reason, unless FJR_REQUIRE_ROS2=1 (set by .ci/run): then they fail.
+REQUIRE_ROS2 = os.environ.get("FJR_REQUIRE_ROS2") == "1"
+VENV_ROS2 = Path(sys.executable).parent / "ros2"
+
+
+def ros2_command():
+    """The `ros2` a Jazzy user would run: a sourced Jazzy's if ROS_DISTRO=jazzy and it is on PATH,
+    else this venv's (the ros2-jazzy-cli wheels, installed by scripts/test-all), else None."""
+    if os.environ.get("ROS_DISTRO") == "jazzy":
+        found = shutil.which("ros2")
+        if found:
+            return found
+    if VENV_ROS2.is_file() and os.access(VENV_ROS2, os.X_OK):
+        return str(VENV_ROS2)
+    return None
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "requires_ros2(venv=False): needs the `ros2` command (venv=True: this "
+                                       "venv's, the ros2-jazzy-cli wheels); skipped without it unless FJR_REQUIRE_ROS2=1")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    marker = item.get_closest_marker("requires_ros2")
+    if marker is None:
+        return
+    venv_only = marker.kwargs.get("venv", False)
+    if (VENV_ROS2.is_file() if venv_only else ros2_command() is not None):
+        return
+    where = f"no `ros2` in {VENV_ROS2.parent}" if venv_only else "no `ros2` command"
+    reason = (f"{where} (source ROS 2 Jazzy, or let scripts/test-all install the ros2-jazzy-cli wheels: "
+              f"FJR_ROS2_CLI_INSTALL)")
+    if REQUIRE_ROS2:
+        pytest.fail(f"{reason}, and FJR_REQUIRE_ROS2=1 requires it", pytrace=False)
+    pytest.skip(reason)
 
 
 def pytest_sessionfinish(session, exitstatus):

@@ -1,19 +1,18 @@
 """Endurance (issue 8): the node pair as two processes for a long run, a force event every 30 s.
 
-- `test_realtime_with_a_subscriber_on_every_topic`: realtime 1 kHz for 10 minutes (20 events) with
+- `test_realtime_with_a_subscriber_on_every_topic`: realtime 1 kHz for `FJR_ENDURANCE_S` seconds
+  (whole 30 s cycles, at least 3; default 90 s, 3 events; `.ci/run` sets 600: 10 minutes, 20 events) with
   a user's rclpy listener (rclpy default QoS, as `ros2 topic echo`) on every fjr topic, and `fjr
   record` on `dynamic_joint_states` (no control_msgs wheel exists for rclpy), both at nice 10 as a
   user's tools on a robot. Every event to compliance and back, the arm back in the 2 % band after each
   one unless the plant's /diagnostics said its loop was degraded just before, memory flat, no
   watchdog trip and no stale states (a machine paused as a whole is not a silent peer:
   docs/RELIABILITY.md, Endurance); missed periods and the plant loop's stalls counted and reported.
-  Runs in the README's test command.
+  Runs in the README's test command (90 s there unless `FJR_ENDURANCE_S` says otherwise).
 - `test_soak_one_hour_lockstep`: one hour of simulated time in lockstep (120 events), the same checks,
   no watchdog trip, no stale states, and memory flat: RSS of each node at the end within 10 % of that after the first minute (of
   simulated time and of wall time: see `endurance`).
-  Opt-in (`FJR_SOAK=1`, about 15 minutes here); its figures are in docs/RELIABILITY.md.
-
-`FJR_ENDURANCE_S` shortens the realtime run (whole 30 s cycles) for a quick local check.
+  Opt-in (`FJR_SOAK=1`, about 15 minutes here; `.ci/run` sets it); its figures are in docs/RELIABILITY.md.
 """
 import json
 import os
@@ -225,7 +224,7 @@ def report(name, f):
 
 
 def test_realtime_with_a_subscriber_on_every_topic(launch, ros_env, tmp_path):
-    duration = CYCLE * max(3, int(float(os.environ.get("FJR_ENDURANCE_S", "600")) // CYCLE))
+    duration = CYCLE * max(3, int(float(os.environ.get("FJR_ENDURANCE_S", "90")) // CYCLE))
     bag = tmp_path / "djs_bag"
     rec = Proc("fjr_record", [*TOOLS, str(BIN_DIR / "fjr"), "record", "--output", str(bag), "--topics",
                               "/dynamic_joint_states"], dict(ros_env), tmp_path)

@@ -31,6 +31,10 @@ from std_msgs.msg import Float64MultiArray
 
 from conftest import CONFIG, MODE_CODES, Q_D, REPO, parse_state
 
+# `ros2 pkg`, `ros2 run`, `ros2 launch` of the venv (the ros2-jazzy-cli wheels; their ament prefix
+# is the underlay here).
+pytestmark = pytest.mark.requires_ros2(venv=True)
+
 INSTALL = Path(os.environ.get("FJR_COLCON_INSTALL", REPO / "target" / "colcon_ws" / "install"))
 VENV_BIN = Path(sys.executable).parent
 EXECUTABLES = {"fjr", "fjr_plant_node", "fjr_controller_node"}
