@@ -32,6 +32,7 @@
 //! - [`params`]: ROS 2 parameters, params files and typed access (enums spelled once,
 //!   `declare_params!`); [`config`]: each node's one declaration, from which come its spec table,
 //!   its typed parameters and its settings ([`config::PlantSettings`], [`config::ControllerSettings`]).
+//! - [`columns`]: the offline simulator's CSV columns (the CLI's CSV and the Python arrays).
 //! - [`sim`]: the offline closed loop; [`metrics`]: what a run is judged by; [`passivity`]: the
 //!   paper's passivity inequality, Eq.(50), evaluated on a run.
 #![warn(missing_docs)]
