@@ -218,9 +218,14 @@ pub fn run_over_link(
     None
 }
 
-/// [`run_over_link`] with every state answered by a command that acts `delay` periods later.
+/// [`run_over_link`] with every state answered by a command that acts `delay` periods later;
+/// `delay` 0 is [`run`] (the same results bit for bit, without the link's queue: a sweep's runs
+/// are this loop).
 pub fn run_delayed(sc: &Scenario, delay: usize, record: impl FnMut(&Sample)) -> Option<Divergence> {
-    run_over_link(sc, |_| Link::Delayed(delay), record)
+    match delay {
+        0 => run(sc, record),
+        _ => run_over_link(sc, |_| Link::Delayed(delay), record),
+    }
 }
 
 /// What the controller measures of plant state `x` with the tip force `f_e`: all of it.

@@ -356,7 +356,7 @@ fn worst_after_event_in_bands(link: impl FnMut(usize) -> Link) -> f64 {
 fn a_sustained_delay_of_three_periods_is_tolerated_four_is_not() {
     let sc = scenario(&[], &[], 20.0);
     let mut exact = Vec::new();
-    sim::run_delayed(&sc, 0, |s| exact.push(*s));
+    sim::run_over_link(&sc, |_| Link::Delayed(0), |s| exact.push(*s));
     let (plain, _) = sim::run_collect(&sc);
     assert_eq!(exact, plain, "delay 0 is the undelayed loop");
     let w: Vec<f64> = (0..=8)
