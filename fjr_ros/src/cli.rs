@@ -1,8 +1,8 @@
 //! The `main` of an fjr node binary (ROS arguments, logging, parameters, context, runtime, Ctrl-C),
 //! and [`run_until_signal`], the runtime-plus-signal set-up every fjr binary uses.
 //!
-//! Exit codes: 0 after a clean stop (Ctrl-C / SIGTERM), 2 for a bad command line, parameter or
-//! `ROS_DOMAIN_ID` (with a message naming it, never a panic), 1 for a runtime failure.
+//! Exit codes: 0 after a clean stop (Ctrl-C / SIGTERM), 2 for a bad command line, parameter,
+//! `ROS_DOMAIN_ID` or SROS2 file (with a message naming it, never a panic), 1 for a runtime failure.
 
 use crate::names::NodeIdentity;
 use crate::realtime::{hold_cpu_latency, Realtime};
@@ -25,7 +25,7 @@ where
 {
     let default_name = decl.name;
     let usage = format!(
-        "usage: {default_name} [--ros-args [-p NAME:=VALUE] [--params-file FILE] [-r FROM:=TO] [-r __node:=NAME] [-r __ns:=/NS] [--log-level LEVEL]]\n\
+        "usage: {default_name} [--ros-args [-p NAME:=VALUE] [--params-file FILE] [-r FROM:=TO] [-r __node:=NAME] [-r __ns:=/NS] [--log-level LEVEL] [--enclave /ENCLAVE]]\n\
          Parameters: later --params-file override earlier ones; -p always overrides every file."
     );
     let args = match RosArgs::from_env() {
@@ -74,7 +74,10 @@ where
         .unwrap_or_default();
     // Held until the node ends.
     let _cpu_latency = shared.and_then(|s| hold_cpu_latency(s.realtime_cpu_dma_latency, &fqn));
-    let (ctx, scheduled) = realtime.for_transport(crate::context::create_context);
+    // SROS2: the enclave from --enclave or ROS_SECURITY_ENCLAVE_OVERRIDE; under Enforce a missing
+    // or invalid file stops the node here, before anything is published.
+    let (ctx, scheduled) = realtime
+        .for_transport(|| crate::context::create_node_context(None, args.enclave.as_deref(), &fqn));
     if let Err(e) = scheduled {
         log::warn!(
             "{fqn}: {}: DDS threads on normal scheduling ({e})",
@@ -82,7 +85,12 @@ where
         );
     }
     let ctx = match ctx {
-        Ok(c) => c,
+        Ok((c, security)) => {
+            if let crate::security::Security::On { enclave, dir } = &security {
+                log::info!("{fqn}: SROS2 enclave {enclave} ({})", dir.display());
+            }
+            c
+        }
         Err(e) => {
             eprintln!("error: {fqn}: {e}");
             return ExitCode::from(2);

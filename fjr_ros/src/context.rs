@@ -10,6 +10,7 @@
 //! which ([`crate::catalogue::QosKind`]).
 
 use crate::names::{NodeIdentity, ResolveError};
+use crate::security::{Security, SecurityEnv, SecurityError};
 use ros2_client::{
     qos::{Durability, History, WhenFull},
     Context, ContextOptions, Node, NodeCreateError, NodeOptions, QosProfile,
@@ -35,6 +36,21 @@ pub enum ContextError {
     Dds {
         /// Domain id used.
         domain_id: u16,
+        /// Cause.
+        source: ros2_client::CreateError,
+    },
+    /// SROS2: the enclave's files are missing (under Enforce) or invalid.
+    #[error("SROS2: {0}")]
+    Security(#[from] SecurityError),
+    /// SROS2: RustDDS refused the enclave's files (after [`crate::security::check_enclave`] passed).
+    #[error("SROS2: creating the secured DDS participant for domain {domain_id} from the enclave {enclave} ({}): {source}", dir.display())]
+    SecuredDds {
+        /// Domain id used.
+        domain_id: u16,
+        /// The enclave.
+        enclave: String,
+        /// Its directory.
+        dir: std::path::PathBuf,
         /// Cause.
         source: ros2_client::CreateError,
     },
@@ -66,9 +82,64 @@ pub fn domain_id_from_env() -> Result<u16, ContextError> {
     }
 }
 
-/// A Context in the domain given by `ROS_DOMAIN_ID`.
+/// A Context in the domain given by `ROS_DOMAIN_ID` (never secured: see [`create_node_context`]).
 pub fn create_context() -> Result<Context, ContextError> {
     create_context_in_domain(domain_id_from_env()?)
+}
+
+/// The Context of a node with `--enclave` value `enclave` (`None`: `/` or
+/// `ROS_SECURITY_ENCLAVE_OVERRIDE`), in `domain` or the `ROS_DOMAIN_ID` one, secured as the
+/// `ROS_SECURITY_*` variables say ([`crate::security`]). Under Permissive, missing files give an
+/// unsecured context and a warning (logged here). Returns whether it is secured.
+pub fn create_node_context(
+    domain: Option<u16>,
+    enclave: Option<&str>,
+    who: &str,
+) -> Result<(Context, Security), ContextError> {
+    create_node_context_with(&SecurityEnv::from_env(), domain, enclave, who)
+}
+
+/// [`create_node_context`] with the security variables given.
+pub fn create_node_context_with(
+    env: &SecurityEnv,
+    domain: Option<u16>,
+    enclave: Option<&str>,
+    who: &str,
+) -> Result<(Context, Security), ContextError> {
+    let domain_id = match domain {
+        Some(d) => d,
+        None => domain_id_from_env()?,
+    };
+    let security = env.resolve(enclave, domain_id)?;
+    let ctx = match &security {
+        Security::Off => create_context_in_domain(domain_id)?,
+        Security::Unsecured { warning } => {
+            log::warn!("{who}: SROS2: {warning}");
+            create_context_in_domain(domain_id)?
+        }
+        Security::On { enclave, dir } => {
+            create_secured_context(domain_id, dir).map_err(|source| ContextError::SecuredDds {
+                domain_id,
+                enclave: enclave.clone(),
+                dir: dir.clone(),
+                source,
+            })?
+        }
+    };
+    Ok((ctx, security))
+}
+
+/// A secured Context from the enclave directory `dir` (RustDDS's built-in plugins, the ROS default
+/// file names, an unencrypted key), without the checks of [`crate::security::check_enclave`].
+pub fn create_secured_context(
+    domain_id: u16,
+    dir: &std::path::Path,
+) -> Result<Context, ros2_client::CreateError> {
+    Context::with_options(
+        ContextOptions::new()
+            .domain_id(domain_id)
+            .enable_security(dir, String::new()),
+    )
 }
 
 /// A Context in an explicit domain (tests use distinct ids).

@@ -56,6 +56,7 @@ pub mod port;
 pub mod realtime;
 pub mod resilient;
 pub mod ros_args;
+pub mod security;
 pub mod sentinel;
 pub mod shell;
 pub mod sim_clock;

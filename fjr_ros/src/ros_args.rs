@@ -18,8 +18,9 @@
 //!   so that the rule only applies to that node.
 //! - `--log-level [LOGGER:=]LEVEL`: the log level of the node's output (`debug`, `info`, `warn`,
 //!   `error`, `fatal` = error; see [`crate::logging`]; a logger name is accepted and ignored).
+//! - `-e E`, `--enclave E`: the SROS2 enclave (the last one wins; see [`crate::security`]).
 //! - accepted and recorded, but not acted on: `--log-config-file F`, `--log-file-name N`,
-//!   `-e/--enclave E`, `--{enable,disable}-{rosout,stdout,external-lib}-logs`.
+//!   `--{enable,disable}-{rosout,stdout,external-lib}-logs`.
 //!
 //! Anything else starting with `-` inside a ROS block is an error, as in rcl.
 
@@ -52,6 +53,8 @@ pub struct RosArgs {
     pub namespace_rules: Vec<(Option<String>, String)>,
     /// `--log-level` values, raw (`debug`, `fjr_plant_node:=debug`).
     pub log_levels: Vec<String>,
+    /// `-e/--enclave` (the last one given): the SROS2 enclave of the node's participant.
+    pub enclave: Option<String>,
     /// The other recognised but unused flags, verbatim (e.g. `--disable-rosout-logs`).
     pub other_ros_flags: Vec<String>,
     /// Non-ROS arguments, `argv[0]` first, for clap.
@@ -124,7 +127,7 @@ const VALUELESS_FLAGS: &[&str] = &[
     "--disable-external-lib-logs",
 ];
 
-const VALUED_IGNORED_FLAGS: &[&str] = &["--log-config-file", "--log-file-name", "-e", "--enclave"];
+const VALUED_IGNORED_FLAGS: &[&str] = &["--log-config-file", "--log-file-name"];
 
 impl RosArgs {
     /// Parses `std::env::args()`.
@@ -218,6 +221,12 @@ impl RosArgs {
                 "--log-level" => {
                     let v = value_of(&mut it, &arg)?;
                     out.log_levels.push(v);
+                }
+                "-e" | "--enclave" => {
+                    let v = value_of(&mut it, &arg)?;
+                    crate::security::validate_enclave_name(&v)
+                        .map_err(|e| invalid(&arg, &v, e.to_string()))?;
+                    out.enclave = Some(v);
                 }
                 f if VALUELESS_FLAGS.contains(&f) => out.other_ros_flags.push(arg),
                 f if VALUED_IGNORED_FLAGS.contains(&f) => {
@@ -463,15 +472,23 @@ mod tests {
                 .unwrap();
         assert_eq!(
             a.other_ros_flags,
-            [
-                "--log-config-file",
-                "f.conf",
-                "-e",
-                "/enc",
-                "--disable-stdout-logs"
-            ]
+            ["--log-config-file", "f.conf", "--disable-stdout-logs"]
         );
         assert_eq!(a.user_args, ["prog", "u"]);
+        // -e/--enclave is no longer ignored: it is the SROS2 enclave (the last one wins).
+        assert_eq!(a.enclave.as_deref(), Some("/enc"));
+    }
+
+    #[test]
+    fn enclave_flag() {
+        let a = parse("prog --ros-args -e /a --enclave /fjr/fjr_plant_node").unwrap();
+        assert_eq!(a.enclave.as_deref(), Some("/fjr/fjr_plant_node"));
+        assert_eq!(parse("prog").unwrap().enclave, None);
+        let e = parse("prog --ros-args --enclave fjr/x").unwrap_err();
+        assert!(
+            matches!(&e, RosArgsError::Invalid { flag, value, .. } if flag == "--enclave" && value == "fjr/x"),
+            "{e}"
+        );
     }
 
     #[test]
