@@ -36,7 +36,9 @@ def _node(executable, namespace, parameters, log_level):
         name=executable,
         namespace=namespace,
         parameters=parameters,
-        arguments=["--ros-args", "--log-level", log_level],
+        # The SROS2 enclave (used when ROS_SECURITY_ENABLE=true; the keystore comes from the
+        # environment, ROS_SECURITY_KEYSTORE): docs/SECURITY.md.
+        arguments=["--ros-args", "--log-level", log_level, "--enclave", f"/fjr/{executable}"],
         output="screen",
         on_exit=Shutdown(),  # the pair is incomplete without either node: end the launch
     )

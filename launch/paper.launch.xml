@@ -21,12 +21,12 @@
     <set_parameters_from_file filename="$(var params_file)"/>
     <set_parameters_from_file filename="$(var overlay)" if="$(not-equals '_$(var overlay)' '_')"/>
     <node pkg="fjr" exec="fjr_plant_node" name="fjr_plant_node" namespace="$(var namespace)"
-          ros_args="--log-level $(var log_level)" output="screen" on_exit="shutdown">
+          ros_args="--log-level $(var log_level) --enclave /fjr/fjr_plant_node" output="screen" on_exit="shutdown">
       <param name="clock_mode" value="$(var clock_mode)"/>
       <param name="use_sim_time" value="$(var use_sim_time)"/>
     </node>
     <node pkg="fjr" exec="fjr_controller_node" name="fjr_controller_node" namespace="$(var namespace)"
-          ros_args="--log-level $(var log_level)" output="screen" on_exit="shutdown">
+          ros_args="--log-level $(var log_level) --enclave /fjr/fjr_controller_node" output="screen" on_exit="shutdown">
       <param name="clock_mode" value="$(var clock_mode)"/>
       <param name="use_sim_time" value="$(var use_sim_time)"/>
     </node>

@@ -21,7 +21,7 @@ launch:
           exec: fjr_plant_node
           name: fjr_plant_node
           namespace: "$(var namespace)"
-          ros_args: "--log-level $(var log_level)"
+          ros_args: "--log-level $(var log_level) --enclave /fjr/fjr_plant_node"
           output: screen
           on_exit: shutdown
           param:
@@ -32,7 +32,7 @@ launch:
           exec: fjr_controller_node
           name: fjr_controller_node
           namespace: "$(var namespace)"
-          ros_args: "--log-level $(var log_level)"
+          ros_args: "--log-level $(var log_level) --enclave /fjr/fjr_controller_node"
           output: screen
           on_exit: shutdown
           param:

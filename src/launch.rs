@@ -13,7 +13,7 @@ use fjr_msgs::convert::{mode_from_str, parse_controller_state};
 use fjr_msgs::{Float64MultiArray, StringMsg};
 use fjr_plant_node::node::{PlantNode, PlantSummary};
 use fjr_ros::catalogue;
-use fjr_ros::context::{ContextError, ToolNode, ToolNodeError};
+use fjr_ros::context::{create_node_context, ContextError, ToolNode, ToolNodeError};
 use fjr_ros::names::{NameError, NodeIdentity};
 use fjr_ros::ros_args::RosArgs;
 use fjr_ros::topics::TopicError;
@@ -37,6 +37,14 @@ pub enum LaunchError {
     /// The monitor's context or node.
     #[error("the monitor node")]
     Monitor(#[source] ToolNodeError),
+    /// SROS2: a node's secured participant (its enclave's files).
+    #[error("the {node} node's participant")]
+    Context {
+        /// Which node.
+        node: &'static str,
+        /// Cause.
+        source: ContextError,
+    },
     /// The monitor's subscriptions.
     #[error("the monitor's subscriptions")]
     MonitorTopic(#[source] TopicError),
@@ -61,12 +69,14 @@ pub enum LaunchError {
 impl LaunchError {
     /// Whether this is a bad argument or parameter, found before anything ran.
     pub fn is_bad_config(&self) -> bool {
-        matches!(
-            self,
-            Self::Params(_)
-                | Self::Name(_)
-                | Self::Monitor(ToolNodeError::Context(ContextError::BadDomainId { .. }))
-        )
+        match self {
+            Self::Params(_) | Self::Name(_) => true,
+            // The domain id, the SROS2 files.
+            Self::Monitor(ToolNodeError::Context(e)) | Self::Context { source: e, .. } => {
+                e.is_bad_config()
+            }
+            _ => false,
+        }
     }
 
     fn node(node: &'static str) -> impl FnOnce(anyhow::Error) -> Self {
@@ -114,6 +124,18 @@ pub struct LaunchOptions {
     /// DDS domain (None: `ROS_DOMAIN_ID`).
     pub domain: Option<u16>,
 }
+
+/// The SROS2 enclaves of a secured `fjr launch` (`ROS_SECURITY_ENABLE=true`): the plant, the
+/// controller and the monitor each get a participant of their own, in these enclaves (the launch
+/// files' enclaves, and the read-only observer of config/security/fjr.policy.xml);
+/// `ROS_SECURITY_ENCLAVE_OVERRIDE` puts all three in one. Unsecured, the three nodes share one
+/// participant, as before. Why: RustDDS 0.15.1 with security delivers nothing between a writer and
+/// a reader of the same participant (measured, docs/SECURITY.md).
+pub const PLANT_ENCLAVE: &str = "/fjr/fjr_plant_node";
+/// The controller's enclave (see [`PLANT_ENCLAVE`]).
+pub const CONTROLLER_ENCLAVE: &str = "/fjr/fjr_controller_node";
+/// The monitor's enclave (see [`PLANT_ENCLAVE`]).
+pub const MONITOR_ENCLAVE: &str = "/fjr/observer";
 
 impl Default for LaunchOptions {
     fn default() -> Self {
@@ -213,11 +235,27 @@ pub async fn launch_observed(
     let _cpu_latency = fjr_ros::realtime::hold_cpu_latency(latency, "fjr launch");
 
     // The monitor first, so it is listening before anything is said.
-    let monitor = Monitor::new(opts.domain, &opts.namespace)?;
-    let ctx = monitor.tool.context.clone();
+    let secured = fjr_ros::security::SecurityEnv::from_env().enable;
+    let monitor = Monitor::new(
+        opts.domain,
+        &opts.namespace,
+        secured.then_some(MONITOR_ENCLAVE),
+    )?;
+    // Unsecured: one participant for the three nodes. Secured: one each (see PLANT_ENCLAVE).
+    let node_context = |node: &'static str, enclave: &str| -> Result<_, LaunchError> {
+        if secured {
+            create_node_context(opts.domain, Some(enclave), node)
+                .map(|(c, _)| c)
+                .map_err(|source| LaunchError::Context { node, source })
+        } else {
+            Ok(monitor.tool.context.clone())
+        }
+    };
+    let ctrl_ctx = node_context(CONTROLLER_NODE, CONTROLLER_ENCLAVE)?;
+    let plant_ctx = node_context(PLANT_NODE, PLANT_ENCLAVE)?;
     let (stop_tx, stop_rx) = watch::channel(false);
     let controller = ControllerNode::new(
-        &ctx,
+        &ctrl_ctx,
         identity(CONTROLLER_NODE, &opts.namespace)?,
         params.controller.clone(),
     )
@@ -227,7 +265,7 @@ pub async fn launch_observed(
     // which fjr does not run; see fjr_ros::param_server.)
     let ctrl_task = tokio::spawn(controller.run(stop_rx.clone()));
     let plant = PlantNode::new(
-        &ctx,
+        &plant_ctx,
         identity(PLANT_NODE, &opts.namespace)?,
         params.plant.clone(),
     )
@@ -281,9 +319,14 @@ struct Monitor {
 impl Monitor {
     /// Creates the context, the monitor node in it and its subscriptions to
     /// `fjr/controller/{state,mode}`.
-    fn new(domain: Option<u16>, namespace: &str) -> Result<Self, LaunchError> {
+    fn new(
+        domain: Option<u16>,
+        namespace: &str,
+        enclave: Option<&str>,
+    ) -> Result<Self, LaunchError> {
         let id = identity("fjr_launch_monitor", namespace)?;
-        let mut tool = ToolNode::new(domain, &id).map_err(LaunchError::Monitor)?;
+        let mut tool =
+            ToolNode::new_in_enclave(domain, &id, enclave).map_err(LaunchError::Monitor)?;
         // A deep reader history: in lockstep the loop can outrun the monitor for a while (a loaded
         // machine), and keep-last 10 would then drop states the summary needs.
         let state_qos = catalogue::CONTROLLER_STATE

@@ -73,8 +73,9 @@
         </profile>
       </profiles>
     </enclave>
-    <!-- A monitor that may read the robot's state but never command it (fjr launch's monitor,
-         fjr record, tests/security.rs's enrolled-but-unauthorised node). -->
+    <!-- A monitor that may read everything but command nothing (fjr launch's monitor; fjr record
+         with ROS_SECURITY_ENCLAVE_OVERRIDE=/fjr/observer; the enrolled node of tests/security.rs
+         that must not reach fjr/torque_cmd). -->
     <enclave path="/fjr/observer">
       <profiles>
         <profile ns="/" node="fjr_observer">
@@ -85,6 +86,8 @@
             <topic>fjr/wrench</topic>
             <topic>fjr/controller/mode</topic>
             <topic>fjr/controller/state</topic>
+            <topic>fjr/torque_cmd</topic>
+            <topic>fjr/wrench_cmd</topic>
             <topic>/diagnostics</topic>
             <topic>/clock</topic>
           </topics>

@@ -56,6 +56,14 @@ pub enum ContextError {
     },
 }
 
+impl ContextError {
+    /// Whether this is the user's configuration (the domain id, the SROS2 files), not a failure
+    /// of the middleware: the binaries exit 2 for it.
+    pub fn is_bad_config(&self) -> bool {
+        !matches!(self, ContextError::Dds { .. })
+    }
+}
+
 /// Parses a `ROS_DOMAIN_ID` value: `None` or empty (after trimming) means 0, as in rcl.
 pub fn parse_domain_id(value: Option<&str>) -> Result<u16, ContextError> {
     let Some(raw) = value else { return Ok(0) };
@@ -194,9 +202,19 @@ pub struct ToolNode {
 }
 
 impl ToolNode {
-    /// Creates the context ([`create_context_in`]) and the node `id` in it.
+    /// Creates the context ([`create_node_context`]: secured as the `ROS_SECURITY_*` variables
+    /// say, in the enclave `/` or `ROS_SECURITY_ENCLAVE_OVERRIDE`) and the node `id` in it.
     pub fn new(domain: Option<u16>, id: &NodeIdentity) -> Result<Self, ToolNodeError> {
-        let context = create_context_in(domain)?;
+        Self::new_in_enclave(domain, id, None)
+    }
+
+    /// [`ToolNode::new`] in the SROS2 enclave `enclave` (`None`: `/`; the override wins).
+    pub fn new_in_enclave(
+        domain: Option<u16>,
+        id: &NodeIdentity,
+        enclave: Option<&str>,
+    ) -> Result<Self, ToolNodeError> {
+        let (context, _) = create_node_context(domain, enclave, &id.fully_qualified_name())?;
         let node = context
             .new_node(id.node_name()?, NodeOptions::new().enable_rosout(false))
             .map_err(|source| ToolNodeError::Create {

@@ -82,10 +82,7 @@ impl RecordError {
                 | Self::Namespace { .. }
                 | Self::UnknownTopic { .. }
                 | Self::TopicName { .. }
-                | Self::Node(ToolNodeError::Context(
-                    fjr_ros::context::ContextError::BadDomainId { .. }
-                ))
-        )
+        ) || matches!(self, Self::Node(ToolNodeError::Context(e)) if e.is_bad_config())
     }
 }
 
