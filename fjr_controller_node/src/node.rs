@@ -26,10 +26,12 @@ use tokio::sync::watch;
 pub use crate::run::ControllerSummary;
 
 /// The controller node's declaration: name, parameters, cross-parameter check.
-pub const DECL: NodeDecl =
-    NodeDecl::new(CONTROLLER_NODE, CONTROLLER_PARAMS, &[PLANT_PARAMS], |p| {
-        controller_config(p).map(|_| ())
-    });
+pub const DECL: NodeDecl = NodeDecl {
+    name: CONTROLLER_NODE,
+    params: CONTROLLER_PARAMS,
+    others: &[PLANT_PARAMS],
+    check: |p| controller_config(p).map(|_| ()),
+};
 
 /// The topics the controller publishes.
 struct Outputs {

@@ -26,9 +26,12 @@ pub use crate::run::PlantSummary;
 use users::{UserOutputs, UserTopics};
 
 /// The plant node's declaration: name, parameters, cross-parameter check.
-pub const DECL: NodeDecl = NodeDecl::new(PLANT_NODE, PLANT_PARAMS, &[CONTROLLER_PARAMS], |p| {
-    plant_config(p).map(|_| ())
-});
+pub const DECL: NodeDecl = NodeDecl {
+    name: PLANT_NODE,
+    params: PLANT_PARAMS,
+    others: &[CONTROLLER_PARAMS],
+    check: |p| plant_config(p).map(|_| ()),
+};
 
 /// The topic the plant's loop publishes itself (the users' topics are in [`UserTopics`]).
 struct Outputs {

@@ -49,21 +49,6 @@ pub struct NodeDecl {
 }
 
 impl NodeDecl {
-    /// The declaration of the node `name` with `params`, the other node's `others` and `check`.
-    pub const fn new(
-        name: &'static str,
-        params: &'static [ParamSpec],
-        others: &'static [&'static [ParamSpec]],
-        check: Check,
-    ) -> Self {
-        Self {
-            name,
-            params,
-            others,
-            check,
-        }
-    }
-
     /// The node's parameters from its command line (params files in order, then `-p`), checked.
     pub fn resolve(&self, args: &RosArgs, id: &NodeIdentity) -> Result<ParamSet, ParamError> {
         node_params::resolve_checked(args, id, self.params, self.others, self.check)

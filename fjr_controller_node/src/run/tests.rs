@@ -6,7 +6,7 @@ use super::*;
 use crate::port::{MemoryController, StateMsg};
 use fjr_core::config::ScenarioParams;
 use fjr_core::nalgebra::Vector2;
-use fjr_core::params::ParamValue;
+use fjr_core::params::{ParamSources, ParamValue};
 use fjr_msgs::convert::{dynamic_joint_state, joint_state, wrench_stamped, PlantState, BASE_FRAME};
 use fjr_ros::port::{Level, Received};
 use std::path::PathBuf;
@@ -15,14 +15,14 @@ fn ms(x: f64) -> Duration {
     Duration::from_secs_f64(x * 1e-3)
 }
 
-/// The paper's parameters with controller parameters given as `-p` overrides.
 fn params(ctrl: &[(&str, ParamValue)]) -> ScenarioParams {
-    let files = [PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/paper.yaml")];
-    let overrides: Vec<(String, String)> = ctrl
-        .iter()
-        .map(|(n, v)| (n.to_string(), v.to_string()))
-        .collect();
-    ScenarioParams::from_files(&files, &[], &overrides, "/").unwrap()
+    let paper = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/paper.yaml");
+    let src = ParamSources::from_files(&[paper]).unwrap();
+    let mut p = ScenarioParams::resolve(&src, "/").unwrap();
+    for (name, v) in ctrl {
+        p.controller.set(name, v).unwrap();
+    }
+    p
 }
 
 fn controller(p: &ScenarioParams) -> ControllerLoop<MemoryController> {

@@ -7,7 +7,7 @@ use super::*;
 use crate::port::{Inbound, MemoryPlant, Published, Responder};
 use fjr_core::config::{controller_config, ScenarioParams};
 use fjr_core::controller::{Controller, Measurement};
-use fjr_core::params::ParamValue;
+use fjr_core::params::{ParamSources, ParamValue};
 use fjr_core::sim::{self, Scenario};
 use fjr_msgs::convert::{torque_command, wrench_stamped};
 use fjr_ros::port::Level;
@@ -22,9 +22,12 @@ fn ms(x: f64) -> Duration {
 
 /// The paper's parameters (config/paper.yaml) with plant parameters set.
 fn params(plant: &[(&str, ParamValue)]) -> ScenarioParams {
-    let paper = [PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/paper.yaml")];
-    let mut p = ScenarioParams::from_files(&paper, &[], &[], "/").unwrap();
-    plant.iter().for_each(|(n, v)| p.plant.set(n, v).unwrap());
+    let paper = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/paper.yaml");
+    let src = ParamSources::from_files(&[paper]).unwrap();
+    let mut p = ScenarioParams::resolve(&src, "/").unwrap();
+    for (name, v) in plant {
+        p.plant.set(name, v).unwrap();
+    }
     p
 }
 
