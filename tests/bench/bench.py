@@ -61,7 +61,7 @@ UDP_FLOOR = RELEASE / "examples" / "udp_floor"
 DDS_FLOOR = RELEASE / "examples" / "dds_floor"
 STALLS = RELEASE / "examples" / "stalls"
 RCLPY_PD = REPO / "tests" / "bench" / "rclpy_pd.py"
-PARTS = ["pair", "rclpy", "floor", "lockstep", "scale", "rate", "stalls"]
+PARTS = ["pair", "rclpy", "floor", "lockstep", "scale", "rate", "stalls", "secured"]
 PART_NUMBERS = {str(i + 1): p for i, p in enumerate(PARTS)}
 
 
@@ -519,11 +519,36 @@ class Bench:
 
     # -- realtime scenario, shared by parts 1, 2, 5, 6
 
-    def realtime(self, label, pairs=1, controller="ours", duration=60.0, rate=1000.0):
+    def keystore(self, d, domain):
+        """An SROS2 keystore made by the real `ros2 security` (the venv's sros2) from the project's
+        policy, with the enclaves of both nodes, for `domain`."""
+        venv = Path(sys.executable).parent.parent
+        ros2 = Path(sys.executable).parent / "ros2"
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), AMENT_PREFIX_PATH=str(venv))
+        ks = d / "keystore"
+        policy = REPO / "config" / "security" / "fjr.policy.xml"
+        cmds = [["create_keystore", ks]]
+        for e in ("/fjr/fjr_plant_node", "/fjr/fjr_controller_node"):
+            cmds += [["create_enclave", ks, e], ["create_permission", ks, e, policy]]
+        for c in cmds:
+            subprocess.run([str(ros2 if ros2.exists() else "ros2"), "security", *map(str, c)], env=env,
+                           check=True, capture_output=True, timeout=120)
+        return ks
+
+    def realtime(self, label, pairs=1, controller="ours", duration=60.0, rate=1000.0, secured=False):
         domain = self.next_domain()
         env = self.env(domain)
         d = self.logdir / label
         d.mkdir(parents=True, exist_ok=True)
+        enclave = {}
+        if secured:
+            # SROS2, Enforce: the nodes refuse to start without their files. rclpy (the registry's
+            # Fast DDS has no security plugins) cannot read /diagnostics then: the loop-rate columns
+            # stay empty; latency, missed periods and CPU come from the plants and /proc.
+            env.update(ROS_SECURITY_ENABLE="true", ROS_SECURITY_STRATEGY="Enforce",
+                       ROS_SECURITY_KEYSTORE=str(self.keystore(d, domain)))
+            enclave = {PLANT: ["--enclave", "/fjr/fjr_plant_node"],
+                       CONTROLLER: ["--enclave", "/fjr/fjr_controller_node"]}
         params = {} if rate == 1000.0 else {"control_rate": rate}
         ros = None
         plants, ctrls = [], []
@@ -534,9 +559,10 @@ class Bench:
             for k in range(1, pairs + 1):
                 ns = f"/robot{k}" if pairs > 1 else None
                 tag = f"robot{k}_" if pairs > 1 else ""
-                plants.append(Proc(f"{tag}plant", self.node_argv(PLANT, params, ns), env, d))
+                plants.append(Proc(f"{tag}plant", self.node_argv(PLANT, params, ns) + enclave.get(PLANT, []), env, d))
                 if controller == "ours":
-                    ctrls.append(Proc(f"{tag}controller", self.node_argv(CONTROLLER, params, ns), env, d))
+                    ctrls.append(Proc(f"{tag}controller",
+                                      self.node_argv(CONTROLLER, params, ns) + enclave.get(CONTROLLER, []), env, d))
                 else:
                     argv = self.scheduled([sys.executable, RCLPY_PD] +
                                           (["--ros-args", "-r", f"__ns:={ns}"] if ns else []))
@@ -584,6 +610,10 @@ class Bench:
 
     def part_pair(self):
         return self.realtime("1_pair", duration=self.args.duration)
+
+    def part_secured(self):
+        """Part 1's pair with SROS2 (sros2-made keystore, Enforce): the cost of security."""
+        return self.realtime("8_secured", duration=self.args.duration, secured=True)
 
     def part_rclpy(self):
         return self.realtime("2_rclpy", controller="rclpy", duration=self.args.duration)
@@ -774,6 +804,7 @@ class Bench:
             "scale": sum(a.scale_duration + start + 5 * n for n in a.scale_n),
             "rate": len(a.rates) * (a.rate_duration + start),
             "stalls": a.stall_seconds + 30,
+            "secured": a.duration + start + 30,
         }[part]
 
     def run(self, part):
@@ -923,6 +954,8 @@ def render(report):
 
     if "pair" in R:
         row("1 fjr plant <-> fjr controller, 1 kHz", R["pair"], f"{o['duration']:g} s")
+    if "secured" in R:
+        row("8 the same pair, SROS2 (Enforce), 1 kHz", R["secured"], f"{o['duration']:g} s")
     if "rclpy" in R:
         row("2 fjr plant <-> rclpy motor PD, 1 kHz", R["rclpy"], f"{o['duration']:g} s")
     if "floor" in R:
