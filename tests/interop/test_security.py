@@ -178,3 +178,25 @@ def test_intruder_sees_nothing_and_commands_nothing(launch, ros, ros_env, domain
     seen = [v for v in values if v in wire]
     assert not seen, f"{len(seen)} of {len(values)} recorded joint positions appear in plaintext on the wire"
     assert len(wire) > 100_000, f"the capture saw only {len(wire)} bytes"
+
+
+def test_enforce_stops_the_binary_before_it_publishes_and_permissive_warns(launch, ros, ros_env, tmp_path):
+    """The node binary itself: Enforce with a missing enclave exits 2, naming the directory, and never
+    published (an rclpy reader of joint_states gets nothing); Permissive runs unsecured and says so."""
+    ks = tmp_path / "empty_keystore"
+    (ks / "enclaves").mkdir(parents=True)
+    seen = []
+    ros.node.create_subscription(JointState, "/joint_states", seen.append, DEFAULT)
+    env = {"ROS_SECURITY_ENABLE": "true", "ROS_SECURITY_STRATEGY": "Enforce", "ROS_SECURITY_KEYSTORE": str(ks)}
+    r = subprocess.run([str(BIN_DIR / "fjr_plant_node"), "--ros-args", "--params-file", str(PAPER),
+                        "--enclave", "/fjr/fjr_plant_node"], env=dict(ros_env, **env), capture_output=True,
+                       text=True, timeout=30)
+    assert r.returncode == 2, r.stderr
+    err = r.stderr
+    assert "SROS2" in err and str(ks / "enclaves" / "fjr" / "fjr_plant_node") in err, err
+    ros.spin_for(0.5)
+    assert not seen
+    env["ROS_SECURITY_STRATEGY"] = "Permissive"
+    plant = launch("plant", "--enclave", "/fjr/fjr_plant_node", env=env)
+    ros.wait_for(lambda: seen, 30, "joint_states from the unsecured (Permissive) plant", procs=[plant])
+    assert "running WITHOUT security" in plant.stderr(), plant.stderr()
