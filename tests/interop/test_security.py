@@ -1,5 +1,6 @@
-"""SROS2: the two node binaries secured (keystore made by the real `ros2 security` from
-config/security/fjr.policy.xml, ROS_SECURITY_STRATEGY=Enforce), an uncredentialed rclpy intruder on
+"""SROS2: the two node binaries secured (keystore made by scripts/sros2-keystore: the real
+`ros2 security` from config/security/fjr.policy.xml, and config/security/governance.xml;
+ROS_SECURITY_STRATEGY=Enforce), an uncredentialed rclpy intruder on
 the same domain (the registry's Fast DDS has no security plugins), a secured observer (`fjr record`
 in the enclave /fjr/observer) and a raw capture of the loopback.
 
@@ -32,37 +33,29 @@ from std_msgs.msg import Float64MultiArray, String
 
 from conftest import BIN_DIR, PAPER, Q_D, REPO, REGULATION, Proc
 
-POLICY = REPO / "config" / "security" / "fjr.policy.xml"
 ENCLAVES = ("/fjr/fjr_plant_node", "/fjr/fjr_controller_node", "/fjr/observer")
 DEFAULT = QoSProfile(depth=10)
 LATCHED = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # Strings every unsecured run carries in plaintext: message fields.
 SECRETS = (b"joint1", b"joint2", b"tip_fts_sensor", b"motor_position", b"vibration_suppression")
 # A topic name the intruder itself never announces (its own discovery is plaintext and names the
-# topics it subscribes to). Secured, it is still on the wire in plaintext in two places only
-# (docs/SECURITY.md), which the test pins: the authentication handshake (the stateless writer,
-# entity id 0x000201c3), whose c.perm is the signed permissions document, in the clear by the DDS
-# Security spec; and RustDDS 0.15.1's DCPSTopic announcements (the builtin topic writer 0x000002c2,
-# which DDS Security has no secure twin of), only signed under sros2's rtps_protection_kind SIGN.
+# topics it subscribes to). Secured, it is still on the wire in plaintext in one place only
+# (docs/SECURITY.md), which the test pins: the authentication handshake (the stateless writer, entity id
+# 0x000201c3), whose c.perm is the signed permissions document, in the clear by the DDS Security spec.
+# (With sros2's default governance, rtps_protection_kind SIGN, RustDDS 0.15.1's DCPSTopic announcements,
+# writer 0x000002c2, carry topic names readable too; fjr's governance, ENCRYPT, hides them.)
 TOPIC_NAME = b"rt/dynamic_joint_states"
-ALLOWED_WRITERS = (b"\x00\x02\x01\xc3", b"\x00\x00\x02\xc2")
-
-
-def ros2_security(domain_id, *args):
-    venv = Path(sys.executable).parent.parent
-    ros2 = Path(sys.executable).parent / "ros2"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
-               AMENT_PREFIX_PATH=os.pathsep.join(p for p in (str(venv), os.environ.get("AMENT_PREFIX_PATH")) if p))
-    r = subprocess.run([str(ros2 if ros2.exists() else "ros2"), "security", *args], env=env,
-                       capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, f"ros2 security {args}: {r.stdout}{r.stderr}"
+ALLOWED_WRITERS = (b"\x00\x02\x01\xc3",)
 
 
 def make_keystore(path, domain_id):
-    ros2_security(domain_id, "create_keystore", str(path))
-    for e in ENCLAVES:
-        ros2_security(domain_id, "create_enclave", str(path), e)
-        ros2_security(domain_id, "create_permission", str(path), e, str(POLICY))
+    """scripts/sros2-keystore: `ros2 security` commands, and fjr's governance (rtps ENCRYPT)."""
+    venv = Path(sys.executable).parent.parent
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
+               AMENT_PREFIX_PATH=os.pathsep.join(p for p in (str(venv), os.environ.get("AMENT_PREFIX_PATH")) if p))
+    r = subprocess.run([sys.executable, str(REPO / "scripts" / "sros2-keystore"), str(path)], env=env,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
     return path
 
 
@@ -172,7 +165,7 @@ def test_intruder_sees_nothing_and_commands_nothing(launch, ros, ros_env, domain
     assert not leaked, f"plaintext on the loopback: {leaked}"
     named = [f for f in cap.frames if TOPIC_NAME in f]
     other = [f for f in named if not any(w in f[:f.index(TOPIC_NAME)] for w in ALLOWED_WRITERS)]
-    assert not other, f"{len(other)} frames with a topic name in plaintext outside the handshake and DCPSTopic"
+    assert not other, f"{len(other)} frames with a topic name in plaintext outside the handshake"
     values = {struct.pack("<d", q) for m in js[len(js) // 2:][:200] for q in m.position if q != 0.0}
     assert values, "no nonzero positions recorded"
     seen = [v for v in values if v in wire]
