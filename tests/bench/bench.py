@@ -520,19 +520,13 @@ class Bench:
     # -- realtime scenario, shared by parts 1, 2, 5, 6
 
     def keystore(self, d, domain):
-        """An SROS2 keystore made by the real `ros2 security` (the venv's sros2) from the project's
-        policy, with the enclaves of both nodes, for `domain`."""
+        """An SROS2 keystore for `domain` made by scripts/sros2-keystore (the real `ros2 security`
+        from the project's policy, and fjr's governance)."""
         venv = Path(sys.executable).parent.parent
-        ros2 = Path(sys.executable).parent / "ros2"
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), AMENT_PREFIX_PATH=str(venv))
         ks = d / "keystore"
-        policy = REPO / "config" / "security" / "fjr.policy.xml"
-        cmds = [["create_keystore", ks]]
-        for e in ("/fjr/fjr_plant_node", "/fjr/fjr_controller_node"):
-            cmds += [["create_enclave", ks, e], ["create_permission", ks, e, policy]]
-        for c in cmds:
-            subprocess.run([str(ros2 if ros2.exists() else "ros2"), "security", *map(str, c)], env=env,
-                           check=True, capture_output=True, timeout=120)
+        subprocess.run([sys.executable, str(REPO / "scripts" / "sros2-keystore"), str(ks)], env=env, check=True,
+                       capture_output=True, timeout=300)
         return ks
 
     def realtime(self, label, pairs=1, controller="ours", duration=60.0, rate=1000.0, secured=False):
