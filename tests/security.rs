@@ -66,16 +66,27 @@ fn secured_lockstep_equals_the_offline_simulator_bit_for_bit() {
     let r = run(true, 12.0, iso.domain);
     let (offline, div) = sim::run_collect(&r.scenario);
     assert!(div.is_none());
-    // The launch also observes the answer to the final state (k = 12000), which the offline run
-    // does not step to; every offline sample has its DDS twin.
-    assert!(
-        r.samples.len() >= offline.len(),
-        "{} observed, {} offline",
-        r.samples.len(),
-        offline.len()
-    );
-    for (a, b) in offline.iter().zip(&r.samples) {
-        assert_eq!(a.t.to_bits(), b.t.to_bits(), "the same sample times");
+    // The plant stepped every period of the offline run. The observer is a participant of its own
+    // here (a secured participant delivers nothing to itself) and reads `fjr/controller/state`,
+    // reliable keep-last 10, while lockstep runs as fast as the round trip: a loaded machine can
+    // leave it more than 10 samples behind, and those are gone for it. So every sample it did
+    // observe is compared with the offline sample of the same period, bit for bit.
+    assert_eq!(r.plant.counters.steps as usize, offline.len());
+    let by_t: std::collections::HashMap<u64, &sim::Sample> =
+        offline.iter().map(|s| (s.t.to_bits(), s)).collect();
+    let final_t = r.scenario.steps() as f64 * r.scenario.controller.dt;
+    let mut compared = 0;
+    for b in &r.samples {
+        let Some(a) = by_t.get(&b.t.to_bits()) else {
+            // Only the answer to the final state has no offline twin.
+            assert_eq!(
+                b.t, final_t,
+                "a sample at t = {} that the offline run has not",
+                b.t
+            );
+            continue;
+        };
+        compared += 1;
         for (x, y) in [
             (a.state.q, b.state.q),
             (a.state.dq, b.state.dq),
@@ -92,6 +103,11 @@ fn secured_lockstep_equals_the_offline_simulator_bit_for_bit() {
         }
         assert_eq!(a.out.mode, b.out.mode, "mode at t = {}", a.t);
     }
+    assert!(compared > 0, "the observer saw no state");
+    println!(
+        "{compared} of {} periods observed, each equal to the offline run",
+        offline.len()
+    );
     assert_eq!(r.plant.counters.rejected_commands, 0);
 }
 
