@@ -88,7 +88,13 @@ fn lockstep_regulation_converges_to_q_d() {
     );
     assert_eq!(r.mode_topic, vec![Mode::VibrationSuppression]);
     assert_eq!(r.plant.counters.rejected_commands, 0);
-    assert_eq!(r.controller.counters.stale_events, 0, "{:?}", r.controller);
+    // A plant starved past `state_timeout` on a loaded machine makes the states stale on the
+    // controller's clock, but lockstep goes on with the next period: never an observer restart.
+    assert_eq!(
+        r.controller.counters.observer_restarts, 0,
+        "{:?}",
+        r.controller
+    );
 }
 
 /// Every latency quantile is there, positive, and median ≤ p99 ≤ p99.9 ≤ max.

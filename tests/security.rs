@@ -66,6 +66,10 @@ fn secured_lockstep_equals_the_offline_simulator_bit_for_bit() {
     let r = run(true, 12.0, iso.domain);
     let (offline, div) = sim::run_collect(&r.scenario);
     assert!(div.is_none());
+    println!(
+        "controller {:?}\nplant {:?}",
+        r.controller.counters, r.plant.counters
+    );
     // The plant stepped every period of the offline run. The observer is a participant of its own
     // here (a secured participant delivers nothing to itself) and reads `fjr/controller/state`,
     // reliable keep-last 10, while lockstep runs as fast as the round trip: a loaded machine can
@@ -109,6 +113,9 @@ fn secured_lockstep_equals_the_offline_simulator_bit_for_bit() {
         offline.len()
     );
     assert_eq!(r.plant.counters.rejected_commands, 0);
+    // A loaded machine can starve the plant past `state_timeout` (a stale event), but the stream
+    // goes on with the next period: the observer is never restarted.
+    assert_eq!(r.controller.counters.observer_restarts, 0);
 }
 
 #[test]

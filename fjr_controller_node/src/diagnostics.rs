@@ -67,6 +67,7 @@ pub fn status(r: &ControllerReport<'_>, hardware_id: String) -> DiagnosticStatus
             KeyValue::new("out_of_order_states", c.out_of_order),
             KeyValue::new("saturated_periods", c.saturated),
             KeyValue::new("stale_events", c.stale_events),
+            KeyValue::new("observer_restarts", c.observer_restarts),
             KeyValue::new("skipped_states", c.skipped_states),
             KeyValue::new("other_type_publishers", r.other_type_publishers),
             KeyValue::new(

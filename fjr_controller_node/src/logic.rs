@@ -71,6 +71,9 @@ pub struct Counters {
     pub saturated: u64,
     /// Times the state stream went stale.
     pub stale_events: u64,
+    /// Times the observer and filters restarted from a state after a stale stream (a stream that
+    /// goes on with the next period after the silence continues instead).
+    pub observer_restarts: u64,
     /// States that never arrived: gaps in the stamps of consecutive answered states, in periods
     /// (each integrated over by the next answer).
     pub skipped_states: u64,
@@ -224,19 +227,30 @@ impl ControllerLogic {
     /// The answer to the complete measurement `m` of `stamp` (not older than the last answered).
     fn answer(&mut self, stamp: Stamp, m: Measurement) -> Option<Answer> {
         if let Some(last) = self.last.filter(|l| l.stamp == stamp && l.measurement == m) {
-            // The plant published the same state again: repeat the same command.
+            // The plant published the same state again (a lockstep resend): repeat the same
+            // command. After a silence as well: the plant's time has not moved since this answer,
+            // and a lockstep plant waits for it.
             self.counters.repeated += 1;
-            return (!self.stale).then_some(Answer {
+            self.stale = false;
+            return Some(Answer {
                 mode_changed: None,
                 repeated: true,
                 ..last
             });
         }
-        let restarted = std::mem::replace(&mut self.stale, false);
+        let was_stale = std::mem::replace(&mut self.stale, false);
+        // After a silence, a stream that goes on with the next period continues where it stopped:
+        // the plant's time did not move on either (a lockstep plant waiting for a starved
+        // process, a machine paused as a whole). Any other restarts.
+        let continues = self
+            .last
+            .is_some_and(|l| stamp > l.stamp && self.periods_since(l.stamp, stamp) == 1);
+        let restarted = was_stale && !continues;
         if restarted {
-            // The stream is back: restart the observer and filters from this state, keep the
-            // adaptive estimates.
+            // The stream is back after a gap: restart the observer and filters from this state,
+            // keep the adaptive estimates.
             self.ctrl.restart();
+            self.counters.observer_restarts += 1;
         }
         let gap = match self.last {
             Some(l) if !restarted => self.periods_since(l.stamp, stamp),
@@ -419,10 +433,47 @@ mod tests {
         assert!(!l.check_stale(0.05));
         assert!(l.check_stale(0.2));
         assert!(l.is_stale());
-        // The next new state restarts the controller and is answered.
-        let b = parts(&mut l, 2, Vector2::new(3.0, 0.0), 0.3).unwrap();
+        // The next new state, 100 periods on, restarts the controller and is answered.
+        let b = parts(&mut l, 100_000_000, Vector2::new(3.0, 0.0), 0.3).unwrap();
         assert!(!b.repeated && !l.is_stale());
         assert_eq!(l.counters().stale_events, 1);
+        assert_eq!(l.counters().observer_restarts, 1);
+    }
+
+    /// After a silence, the state of the very next period (or the last one again) continues the
+    /// stream: the plant's time did not move on either, and the answers are those of a controller
+    /// that never went stale. A restarted plant (its stamps start over) restarts the observer.
+    #[test]
+    fn a_stream_that_goes_on_with_the_next_period_is_not_restarted() {
+        let p = ParamSet::defaults(CONTROLLER_PARAMS);
+        let (mut l, mut twin) = (
+            ControllerLogic::new(&p).unwrap(),
+            ControllerLogic::new(&p).unwrap(),
+        );
+        let ms = 1_000_000;
+        for k in 0..3 {
+            let f = Vector2::new(k as f64, 0.0);
+            assert_eq!(
+                parts(&mut l, k * ms, f, 0.0),
+                parts(&mut twin, k * ms, f, 0.0)
+            );
+        }
+        assert!(l.check_stale(0.5));
+        // The last state again: answered (no longer stale), the same command.
+        let again = parts(&mut l, 2 * ms, Vector2::new(2.0, 0.0), 0.5).unwrap();
+        assert!(again.repeated && !l.is_stale());
+        assert!(l.check_stale(1.0));
+        let next = parts(&mut l, 3 * ms, Vector2::new(3.0, 0.0), 1.0).unwrap();
+        assert_eq!(
+            next,
+            parts(&mut twin, 3 * ms, Vector2::new(3.0, 0.0), 0.0).unwrap()
+        );
+        assert_eq!(l.counters().stale_events, 2);
+        assert_eq!(l.counters().observer_restarts, 0);
+        // A plant that starts over after a silence is a new stream.
+        assert!(l.check_stale(2.0));
+        parts(&mut l, 0, Vector2::zeros(), 2.0).unwrap();
+        assert_eq!(l.counters().observer_restarts, 1);
     }
 
     /// A state lost on the way leaves a gap in the stamps: the next answer integrates over it (one

@@ -149,6 +149,7 @@ impl<P: ControllerPort> ControllerLoop<P> {
 
     fn feed(&mut self, stamp: Time, input: Input, t_received: f64) {
         let was_stale = self.logic.is_stale();
+        let restarts = self.logic.counters().observer_restarts;
         let k = stamp.as_nanos() as Stamp;
         let answer = match input {
             Input::Whole(m) => self.logic.measurement(k, m, t_received),
@@ -158,9 +159,14 @@ impl<P: ControllerPort> ControllerLoop<P> {
             return;
         };
         if was_stale && !self.logic.is_stale() {
+            let how = if self.logic.counters().observer_restarts > restarts {
+                "observer restarted"
+            } else {
+                "observer kept: the stream went on with the next period"
+            };
             self.port.base().log(
                 Level::Info,
-                format_args!("states resumed: commanding again (observer restarted)"),
+                format_args!("states resumed: commanding again ({how})"),
             );
         }
         self.answer(stamp, &a);

@@ -7,8 +7,9 @@
 //! taken by the plant as it published, which is when the controller received the state up to the
 //! transport delay. A silence in the stamps longer than `state_timeout` makes the replayed
 //! controller stale and restarts it at the next state, as the node did. What the bag cannot show: a
-//! controller that went stale on its own clock while the stamps run on (a lockstep plant held off
-//! the CPU for `state_timeout`: its next state is only one period later in simulated time). Such a
+//! controller that went stale on its own clock while the stamps run on (states held up on the way
+//! for `state_timeout`, the next one answered a few periods later in the stamps; a stream that goes
+//! on with the very next period continues without a restart, in the node as here). Such a
 //! restart is found from the commands instead ([`Options::infer_restarts`]): where the replayed
 //! command differs from the recorded one, the period is replayed once more as the first after a
 //! stale stream, and taken if that reproduces the recorded command bit for bit. The other way
@@ -125,7 +126,7 @@ pub fn replay(
         if stale {
             r.restarts += 1;
         }
-        let mut restarted = logic.is_stale();
+        let restarts = logic.counters().observer_restarts;
         let Some(mut a) = logic.measurement(stamp, m, now) else {
             // Not answered although the node answered it: only an older stamp (or a resend while
             // stale) is refused, and `answered` holds each stamp once, in order.
@@ -137,18 +138,18 @@ pub fn replay(
             recorded.map_or(true, |tau| out.tau == tau)
                 && output.map_or(true, |rec| same_terms(&rec, out))
         };
+        let mut restarted = logic.counters().observer_restarts > restarts;
         let differs = !matches(&a.output);
         if let Some(mut alt) = before.filter(|_| differs) {
             // The node's stale clock may have disagreed with the stamps: replay this state the
             // other way (as the first after a silence, any time past the timeout will do; or, where
             // the stamps say stale, as the node held off the CPU that did not count the silence).
             let other_way = stale || (!alt.is_stale() && alt.check_stale(f64::INFINITY));
-            let alt_restarted = alt.is_stale();
             if let Some(b) = alt.measurement(stamp, m, now).filter(|_| other_way) {
                 if matches(&b.output) {
+                    restarted = alt.counters().observer_restarts > restarts;
                     *logic = alt;
                     a = b;
-                    restarted = alt_restarted;
                     if stale {
                         r.restarts -= 1;
                         r.not_restarted += 1;
@@ -277,8 +278,9 @@ mod tests {
 
     #[test]
     fn a_restart_the_stamps_do_not_show_is_inferred_from_the_commands() {
-        let stamps: Vec<Stamp> = (0..80).collect();
-        let (states, cmds) = recorded_run(&stamps, &[30]);
+        // States held up on the way: the node went stale before stamp 35, five periods after 30.
+        let stamps: Vec<Stamp> = (0..31).chain(35..80).collect();
+        let (states, cmds) = recorded_run(&stamps, &[35]);
         let a = of(&states, &cmds);
         let plain = replay(
             &mut logic(),
@@ -297,7 +299,7 @@ mod tests {
         );
         assert_eq!(
             c.first_beyond.unwrap().stamp,
-            30 * MS,
+            35 * MS,
             "differs from the restart on"
         );
         let inferred = replay(
@@ -388,8 +390,8 @@ mod tests {
 
     #[test]
     fn a_what_if_restarts_where_the_recorded_run_did() {
-        let stamps: Vec<Stamp> = (0..80).collect();
-        let (states, cmds) = recorded_run(&stamps, &[30]);
+        let stamps: Vec<Stamp> = (0..31).chain(35..80).collect();
+        let (states, cmds) = recorded_run(&stamps, &[35]);
         let a = of(&states, &cmds);
         let base = replay(
             &mut logic(),
@@ -400,7 +402,7 @@ mod tests {
             },
         );
         let at = base.restarted_at();
-        assert_eq!(at, BTreeSet::from([30 * MS]));
+        assert_eq!(at, BTreeSet::from([35 * MS]));
         // The recorded gains, forced to those restarts: the recorded run again.
         let forced = replay(
             &mut logic(),

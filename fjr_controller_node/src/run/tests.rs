@@ -96,6 +96,7 @@ fn a_silent_plant_makes_states_stale_and_their_return_restarts_the_observer() {
     c.port.base.stop_at = Some(ms(800.0));
     let summary = c.run().unwrap();
     assert_eq!(summary.counters.stale_events, 1);
+    assert_eq!(summary.counters.observer_restarts, 1);
     let port = c.port();
     assert_eq!(
         port.base
@@ -103,7 +104,15 @@ fn a_silent_plant_makes_states_stale_and_their_return_restarts_the_observer() {
             .len(),
         1
     );
-    assert_eq!(port.base.logged(Level::Info, "states resumed").len(), 1);
+    assert_eq!(
+        port.base
+            .logged(
+                Level::Info,
+                "states resumed: commanding again (observer restarted)"
+            )
+            .len(),
+        1
+    );
     assert_eq!(port.commands.len(), 400);
     // Stale from one state_timeout after the last state, within a housekeeping period.
     let warned = port
@@ -121,6 +130,48 @@ fn a_silent_plant_makes_states_stale_and_their_return_restarts_the_observer() {
         .iter()
         .find(|(t, _, _)| *t > ms(400.0) && *t < ms(600.0));
     assert!(status.is_none() || status.unwrap().2.level == fjr_msgs::DiagnosticStatus::ERROR);
+}
+
+/// Each command's stamp and torque.
+fn commanded(c: &ControllerLoop<MemoryController>) -> Vec<(Time, Vector2<f64>)> {
+    c.port().commands.iter().map(|c| (c.stamp, c.tau)).collect()
+}
+
+/// A lockstep plant held off the CPU for 0.2 s while the controller ran (a loaded machine): the
+/// controller goes stale on its own clock, but the stream goes on with the next period, so the
+/// observer is kept and every command equals that of a run without the silence, bit for bit. The
+/// same when the plant, its answer late, resends the last state first.
+#[test]
+fn a_stream_that_goes_on_with_the_next_period_after_a_silence_keeps_the_observer() {
+    let p = params(&[]);
+    let mut steady = controller(&p);
+    arrive_each(&mut steady, 0..400);
+    steady.port.base.stop_at = Some(ms(700.0));
+    steady.run().unwrap();
+    for resend in [false, true] {
+        let mut held = controller(&p);
+        arrive_each(&mut held, 0..300);
+        if resend {
+            held.port.arrive(ms(499.5), dynamic(299, 0.0));
+        }
+        for k in 300..400 {
+            held.port.arrive(ms(k as f64 + 200.0), dynamic(k, 0.0));
+        }
+        held.port.base.stop_at = Some(ms(700.0));
+        let s = held.run().unwrap();
+        assert_eq!(
+            (s.counters.stale_events, s.counters.observer_restarts),
+            (1, 0)
+        );
+        assert_eq!(s.counters.repeated, u64::from(resend));
+        let mut expected = commanded(&steady);
+        if resend {
+            expected.insert(300, expected[299]);
+        }
+        assert_eq!(commanded(&held), expected, "resend {resend}");
+        let kept = "states resumed: commanding again (observer kept";
+        assert_eq!(held.port().base.logged(Level::Info, kept).len(), 1);
+    }
 }
 
 #[test]

@@ -125,7 +125,8 @@ declare_params! {
         state_timeout: f64 = "state_timeout", 0.1, Positive, "s", Runtime,
             "A state older than this (or none for this long, over the time the controller itself \
             was running: a paused machine stops the plant too) is stale: the controller stops \
-            commanding.";
+            commanding. States that resume with the next period (a starved lockstep plant) go on \
+            where they stopped; after any other gap the observer restarts from the new state.";
         ros2_control_enabled: bool = "ros2_control.enabled", false, None, "", ReadOnly,
             "Also publish τ as std_msgs/Float64MultiArray for forward_command_controller.";
         ros2_control_topic: string = "ros2_control.topic",
