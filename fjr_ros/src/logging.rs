@@ -12,21 +12,34 @@ pub fn init(ros_log_levels: &[String]) {
     let _ = env_logger::Builder::new()
         .parse_filters(&filter_spec(ros_log_levels, env_log.as_deref()))
         .format(|buf, record| {
-            use std::io::Write;
             let now = std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .unwrap_or_default();
-            writeln!(
-                buf,
-                "[{}] [{}.{:09}] [{}]: {}",
-                record.level(),
-                now.as_secs(),
-                now.subsec_nanos(),
-                record.target(),
-                record.args()
-            )
+            write_line(buf, record, now)
         })
         .try_init();
+}
+
+/// One log line as fjr's binaries write it: `[LEVEL] [secs.nanos] [target]: message` (rclcpp's
+/// layout). The target is the Rust module that logged, not a ROS logger name: a node's own lines
+/// come from [`NodeLog`] (target `fjr_ros::logging`) and carry the node's fully qualified name at
+/// the start of the message instead, so `ros2 launch` shows
+/// `[fjr_plant_node-1] [INFO] [...] [fjr_ros::logging]: /fjr_plant_node: running (t = 0.001 s)`
+/// (not rclcpp's `[fjr_plant_node]: running ...`).
+fn write_line(
+    buf: &mut dyn std::io::Write,
+    record: &log::Record<'_>,
+    since_epoch: std::time::Duration,
+) -> std::io::Result<()> {
+    writeln!(
+        buf,
+        "[{}] [{}.{:09}] [{}]: {}",
+        record.level(),
+        since_epoch.as_secs(),
+        since_epoch.subsec_nanos(),
+        record.target(),
+        record.args()
+    )
 }
 
 const LEVELS: [&str; 6] = ["trace", "debug", "info", "warn", "error", "off"];
@@ -104,7 +117,56 @@ impl NodeLog {
 
 #[cfg(test)]
 mod tests {
-    use super::filter_spec;
+    use super::{filter_spec, write_line, NodeLog};
+    use std::sync::Mutex;
+    use std::time::Duration;
+
+    /// Every record logged in this test binary, written as [`write_line`] writes it (at a fixed
+    /// time).
+    struct Capture(Mutex<Vec<String>>);
+
+    impl log::Log for Capture {
+        fn enabled(&self, _: &log::Metadata<'_>) -> bool {
+            true
+        }
+        fn log(&self, record: &log::Record<'_>) {
+            let mut line = Vec::new();
+            write_line(&mut line, record, Duration::new(1_797_943_556, 666_624_013)).unwrap();
+            self.0
+                .lock()
+                .unwrap()
+                .push(String::from_utf8(line).unwrap());
+        }
+        fn flush(&self) {}
+    }
+
+    static CAPTURE: Capture = Capture(Mutex::new(Vec::new()));
+
+    /// What the interop tests (and a user's grep) must look for in `ros2 launch`'s output: the
+    /// plant's "running" line is `[fjr_ros::logging]: /fjr_plant_node: running (t = …`. The secured
+    /// `ros2 launch` test waited for rclcpp's `[fjr_plant_node]: running (t = `, which fjr never
+    /// writes, and timed out while the loop ran (issue 19).
+    #[test]
+    fn a_node_line_is_the_module_target_then_the_fully_qualified_name() {
+        // The only logger of this test binary (no other unit test of fjr_ros sets one).
+        log::set_logger(&CAPTURE).expect("no logger set before");
+        log::set_max_level(log::LevelFilter::Info);
+        NodeLog::new("/fjr_plant_node").info(format_args!("running (t = {:.3} s)", 0.001));
+        NodeLog::new("/robot1/fjr_controller_node").warn(format_args!("stale state"));
+        let lines = CAPTURE.0.lock().unwrap().clone();
+        let mine: Vec<&String> = lines
+            .iter()
+            .filter(|l| l.contains("running (t = 0.001 s)") || l.contains("stale state"))
+            .collect();
+        assert_eq!(
+            mine,
+            [
+                "[INFO] [1797943556.666624013] [fjr_ros::logging]: /fjr_plant_node: running (t = 0.001 s)\n",
+                "[WARN] [1797943556.666624013] [fjr_ros::logging]: /robot1/fjr_controller_node: stale state\n",
+            ]
+        );
+        assert!(!mine[0].contains("[fjr_plant_node]: "), "{}", mine[0]);
+    }
 
     #[test]
     fn default_is_info_with_the_dds_stack_filtered() {
