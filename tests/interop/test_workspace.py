@@ -79,7 +79,18 @@ def clean_env(env):
 
 
 def _filtered(text, limit=6000):
-    return "\n".join(l for l in text.splitlines() if "udp_sender" not in l)[-limit:]
+    """The last whole lines of `text` within `limit` characters (udp_sender noise dropped), saying how
+    many earlier lines are left out: a report must not read as if the process had said nothing
+    before its first line shown."""
+    lines = [l for l in text.splitlines() if "udp_sender" not in l]
+    kept, size = [], 0
+    for line in reversed(lines):
+        size += len(line) + 1
+        if size > limit and kept:
+            break
+        kept.append(line)
+    cut = len(lines) - len(kept)
+    return (f"[... {cut} earlier lines not shown ...]\n" if cut else "") + "\n".join(reversed(kept))
 
 
 def group_alive(pgid):
@@ -516,26 +527,31 @@ def test_launch_refuses_a_missing_params_file(sessions, tmp_path, variant):
         assert f"overlay:={missing}: no such file" in out, launch.report()
 
 
-# KNOWN BROKEN (issue 19, 2026-12-18): both nodes get their enclaves from the launch file and log
-# "SROS2 enclave ...", the controller waits for states, but the plant logs nothing more within 60 s
-# (not even "realtime mode at 1000 Hz") and stops cleanly on SIGINT. The same binaries, keystore and
-# enclaves started directly close the loop in ~1 s (tests/interop/test_security.py, and by hand).
-# Not yet understood; kept as a non-strict xfail so it is run and its output seen.
-@pytest.mark.xfail(reason="secured plant under ros2 launch does not start its loop (docs/SECURITY.md)", strict=False)
+def node_said(text, node, what):
+    """Whether `node`'s own output (its `[node-N] ` lines in launch's output) contains `what`."""
+    return any(n == node and what in line for n, line in node_lines(text))
+
+
 def test_launch_py_secured_passes_the_keystore_and_the_enclaves(sessions, domain_id, tmp_path):
     """SROS2 through `ros2 launch`: the keystore from the environment, each node in the enclave the
-    launch file gives it (--enclave /fjr/<node>); the pair closes its loop secured (the plant's first
-    command arrives: `running (t = `)."""
+    launch file gives it (--enclave /fjr/<node>); the pair closes its loop secured: the plant's first
+    command arrives (its line `/fjr_plant_node: running (t = `; fjr's node lines are
+    `[fjr_ros::logging]: <fqn>: ...`, not rclcpp's `[<node>]: ...`), and its stop summary counts
+    commands."""
     from test_security import make_keystore
     ks = make_keystore(tmp_path / "keystore", domain_id)
     launch = sessions("launch", f"env ROS_SECURITY_ENABLE=true ROS_SECURITY_STRATEGY=Enforce "
                                 f"ROS_SECURITY_KEYSTORE={ks} ros2 launch fjr paper.launch.py")
-    want = ("SROS2 enclave /fjr/fjr_plant_node", "SROS2 enclave /fjr/fjr_controller_node",
-            "[fjr_plant_node]: running (t = ")
+    want = (("fjr_plant_node", "SROS2 enclave /fjr/fjr_plant_node"),
+            ("fjr_controller_node", "SROS2 enclave /fjr/fjr_controller_node"),
+            ("fjr_plant_node", "/fjr_plant_node: running (t = "))
     end = time.monotonic() + 60
-    while not all(w in launch.output() for w in want):
+    while not all(node_said(launch.output(), *w) for w in want):
         launch.popen.poll()
         assert launch.popen.returncode is None, launch.report()
-        assert time.monotonic() < end, f"waiting for {[w for w in want if w not in launch.output()]}: " + launch.report()
+        assert time.monotonic() < end, \
+            f"waiting for {[w for w in want if not node_said(launch.output(), *w)]}: " + launch.report()
         time.sleep(0.1)
-    stop_launch(launch, ctrl_c=True)
+    out = stop_launch(launch, ctrl_c=True)
+    m = re.search(r"\[fjr_plant_node\]: stopped at t = [0-9.]+ s after \d+ steps \((\d+) commands", out)
+    assert m and int(m[1]) > 0, launch.report()
