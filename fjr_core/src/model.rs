@@ -78,9 +78,11 @@ impl FjrParams {
         Vector2::new(-2.0 * h * dq.x * dq.y - h * dq.y * dq.y, h * dq.x * dq.x)
     }
 
-    /// Eq.(59): gravity torque g(q).
+    /// Eq.(59): gravity torque g(q), from the sines and cosines of [`Trig`] (the bits the plant's
+    /// [`FjrParams::derivative`] uses, so that θ = q + K⁻¹g(q) holds the links as the plant sees it).
     pub fn gravity_torque(&self, q: &Vector2<f64>) -> Vector2<f64> {
-        gravity_regressor(q) * self.gravity_parameters()
+        let t = Trig::new(q);
+        gravity_regressor_at(t.c1, t.c12) * self.gravity_parameters()
     }
 
     /// Eq.(3): the true gravity parameters p_q = ((m₁r₁ + m₂l₁)g, m₂r₂g, m₂r₂g) such that
@@ -156,7 +158,8 @@ fn gravity_regressor_at(c1: f64, c12: f64) -> Matrix2x3<f64> {
 
 /// The sines and cosines of q₁, q₂ and q₁ + q₂ that M(q), C(q, q̇)q̇, g(q) (Eq.(59)) and J(q) use,
 /// computed once per state: the plant's RK4 evaluates them at every stage, and the trigonometric
-/// functions were most of a simulation's time.
+/// functions were most of a simulation's time (`sincos` was 45 % of a sweep run's instructions
+/// with three per state).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Trig {
     /// sin q₁.
@@ -174,11 +177,18 @@ pub struct Trig {
 }
 
 impl Trig {
-    /// The sines and cosines at link position `q`.
+    /// The sines and cosines at link position `q`: two `sin_cos`, and those of q₁ + q₂ from them
+    /// by the angle-addition identities
+    ///
+    /// sin(q₁+q₂) = s₁c₂ + c₁s₂,   cos(q₁+q₂) = c₁c₂ − s₁s₂,
+    ///
+    /// exact in real arithmetic; in floating point within a few units in the last place of
+    /// `(q₁ + q₂).sin_cos()` (which rounds q₁ + q₂ first), at two thirds of the cost. g(q) of
+    /// Eq.(59) and J(q) take c₁₂ and s₁₂ from here.
     pub fn new(q: &Vector2<f64>) -> Self {
         let (s1, c1) = q.x.sin_cos();
         let (s2, c2) = q.y.sin_cos();
-        let (s12, c12) = (q.x + q.y).sin_cos();
+        let (s12, c12) = (s1 * c2 + c1 * s2, c1 * c2 - s1 * s2);
         Self {
             s1,
             c1,
@@ -215,6 +225,7 @@ impl FjrState {
     }
 
     /// `self + h·d`, the RK4 stage combination.
+    #[inline]
     pub fn add_scaled(&self, d: &FjrState, h: f64) -> FjrState {
         FjrState {
             q: self.q + d.q * h,
@@ -226,6 +237,7 @@ impl FjrState {
 }
 
 impl crate::integrator::OdeState for FjrState {
+    #[inline]
     fn add_scaled(&self, d: &Self, h: f64) -> Self {
         FjrState::add_scaled(self, d, h)
     }
@@ -242,8 +254,7 @@ impl FjrParams {
 
     /// [`FjrParams::derivative`] with the sines and cosines of `x.q` computed once (`t`), for a
     /// caller that needs them for τ_e too ([`crate::plant::Plant::derivative`]): the same
-    /// expressions, so the same bits, with 3 sincos per evaluation instead of 2 sincos, 3 cos and
-    /// a sin.
+    /// expressions, so the same bits, with 2 sincos per evaluation (see [`Trig::new`]).
     pub fn derivative_at(
         &self,
         t: &Trig,
@@ -326,6 +337,27 @@ mod tests {
             let col = (p.tip_position(&(q + dq)) - p.tip_position(&(q - dq))) / (2.0 * h);
             assert!((col - j.column(k)).norm() < 1e-8);
         }
+    }
+
+    /// The angle-addition identities of `Trig::new` against `(q₁ + q₂).sin_cos()`: within a few
+    /// units in the last place (the direct form rounds q₁ + q₂ first, an error of up to half an
+    /// ulp of the sum, 9e-16 at |q₁ + q₂| ≈ 6), and exact where the identity has exact terms.
+    #[test]
+    fn trig_of_the_sum_agrees_with_the_direct_functions() {
+        let mut worst: f64 = 0.0;
+        for k in 0..2000 {
+            let a = k as f64 * 0.013;
+            let q = Vector2::new(3.1 * (1.7 * a).sin(), 2.9 * (0.9 * a + 0.4).cos());
+            let t = Trig::new(&q);
+            let (s, c) = (q.x + q.y).sin_cos();
+            worst = worst.max((t.s12 - s).abs()).max((t.c12 - c).abs());
+            assert_eq!((t.s1, t.c1), q.x.sin_cos());
+            assert_eq!((t.s2, t.c2), q.y.sin_cos());
+        }
+        assert!(worst < 4e-15, "worst difference {worst:e}");
+        assert!(worst > 0.0, "the identities round differently somewhere");
+        let zero = Trig::new(&Vector2::zeros());
+        assert_eq!((zero.s12, zero.c12), (0.0, 1.0));
     }
 
     #[test]
