@@ -55,13 +55,7 @@ impl FjrParams {
 
     /// [`FjrParams::inertia`] from c₂ = cos q₂.
     fn inertia_at(&self, c2: f64) -> Matrix2<f64> {
-        let (l1, r1, r2) = (self.link_length.x, self.com_distance.x, self.com_distance.y);
-        let (m1, m2) = (self.link_mass.x, self.link_mass.y);
-        let (i1, i2) = (self.link_inertia.x, self.link_inertia.y);
-        let m11 = m1 * r1 * r1 + m2 * (l1 * l1 + r2 * r2 + 2.0 * l1 * r2 * c2) + i1 + i2;
-        let m12 = m2 * (r2 * r2 + l1 * r2 * c2) + i2;
-        let m22 = m2 * r2 * r2 + i2;
-        Matrix2::new(m11, m12, m12, m22)
+        self.dynamics().inertia_at(c2)
     }
 
     /// Eq.(59): Coriolis and centripetal torque C(q, q̇)q̇.
@@ -74,8 +68,7 @@ impl FjrParams {
 
     /// [`FjrParams::coriolis`] from s₂ = sin q₂.
     fn coriolis_at(&self, s2: f64, dq: &Vector2<f64>) -> Vector2<f64> {
-        let h = self.link_mass.y * self.link_length.x * self.com_distance.y * s2;
-        Vector2::new(-2.0 * h * dq.x * dq.y - h * dq.y * dq.y, h * dq.x * dq.x)
+        self.dynamics().coriolis_at(s2, dq)
     }
 
     /// Eq.(59): gravity torque g(q), from the sines and cosines of [`Trig`] (the bits the plant's
@@ -262,11 +255,95 @@ impl FjrParams {
         tau: &Vector2<f64>,
         tau_ext: &Vector2<f64>,
     ) -> FjrState {
-        let spring = self.spring_torque(&x.q, &x.theta);
+        self.dynamics().derivative_at(t, x, tau, tau_ext)
+    }
+
+    /// The coefficients of Eqs.(1), (2) and (59) that do not depend on the state, computed once
+    /// (a [`crate::plant::Plant`] keeps them for its RK4 stages).
+    pub fn dynamics(&self) -> Dynamics {
+        let (l1, r1, r2) = (self.link_length.x, self.com_distance.x, self.com_distance.y);
+        let (m1, m2) = (self.link_mass.x, self.link_mass.y);
+        let (i1, i2) = (self.link_inertia.x, self.link_inertia.y);
+        Dynamics {
+            m1r1r1: m1 * r1 * r1,
+            l1l1_r2r2: l1 * l1 + r2 * r2,
+            two_l1r2: 2.0 * l1 * r2,
+            r2r2: r2 * r2,
+            l1r2: l1 * r2,
+            m2,
+            i1,
+            i2,
+            m22: m2 * r2 * r2 + i2,
+            m2l1r2: m2 * l1 * r2,
+            p_q: self.gravity_parameters(),
+            stiffness: self.stiffness,
+            link_damping: self.link_damping,
+            motor_inertia: self.motor_inertia,
+            motor_damping: self.motor_damping,
+        }
+    }
+}
+
+/// Eqs.(1), (2) and (59) with their state-independent coefficients evaluated once
+/// ([`FjrParams::dynamics`]): M(q), C(q, q̇)q̇ and g(q) then cost a few multiplications by cos q₂,
+/// sin q₂, cos q₁ and cos(q₁ + q₂) per RK4 stage. Every coefficient is the subexpression of the
+/// formula it comes from, evaluated in the same order (M₁₁ = ((m₁r₁r₁ + m₂((l₁l₁ + r₂r₂) +
+/// (2l₁r₂)c₂)) + I₁) + I₂, …), so the results are the same bits as evaluating each formula whole.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dynamics {
+    m1r1r1: f64,
+    l1l1_r2r2: f64,
+    two_l1r2: f64,
+    r2r2: f64,
+    l1r2: f64,
+    m2: f64,
+    i1: f64,
+    i2: f64,
+    m22: f64,
+    m2l1r2: f64,
+    p_q: Vector3<f64>,
+    stiffness: Vector2<f64>,
+    link_damping: Vector2<f64>,
+    motor_inertia: Vector2<f64>,
+    motor_damping: Vector2<f64>,
+}
+
+impl Dynamics {
+    /// Eq.(59): M(q) from c₂ = cos q₂ ([`FjrParams::inertia`]):
+    /// M₁₁ = m₁r₁² + m₂(l₁² + r₂² + 2l₁r₂c₂) + I₁ + I₂, M₁₂ = M₂₁ = m₂(r₂² + l₁r₂c₂) + I₂,
+    /// M₂₂ = m₂r₂² + I₂.
+    #[inline]
+    pub fn inertia_at(&self, c2: f64) -> Matrix2<f64> {
+        let m11 = self.m1r1r1 + self.m2 * (self.l1l1_r2r2 + self.two_l1r2 * c2) + self.i1 + self.i2;
+        let m12 = self.m2 * (self.r2r2 + self.l1r2 * c2) + self.i2;
+        Matrix2::new(m11, m12, m12, self.m22)
+    }
+
+    /// Eq.(59): C(q, q̇)q̇ from s₂ = sin q₂ ([`FjrParams::coriolis`]): with h = m₂l₁r₂ s₂,
+    /// C q̇ = (−2h q̇₁q̇₂ − h q̇₂², h q̇₁²).
+    #[inline]
+    pub fn coriolis_at(&self, s2: f64, dq: &Vector2<f64>) -> Vector2<f64> {
+        let h = self.m2l1r2 * s2;
+        Vector2::new(-2.0 * h * dq.x * dq.y - h * dq.y * dq.y, h * dq.x * dq.x)
+    }
+
+    /// Eqs.(1)–(2) ([`FjrParams::derivative_at`]): the state derivative for motor torque τ and
+    /// external joint torque τ_ext at a state whose sines and cosines are `t`:
+    ///
+    /// M(q)q̈ = K(θ−q) + τ_ext − C(q,q̇)q̇ − D_q q̇ − g(q),   B θ̈ = τ − D_θ θ̇ − K(θ−q).
+    #[inline]
+    pub fn derivative_at(
+        &self,
+        t: &Trig,
+        x: &FjrState,
+        tau: &Vector2<f64>,
+        tau_ext: &Vector2<f64>,
+    ) -> FjrState {
+        let spring = self.stiffness.component_mul(&(x.theta - x.q));
         let rhs = spring + tau_ext
             - self.coriolis_at(t.s2, &x.dq)
             - self.link_damping.component_mul(&x.dq)
-            - gravity_regressor_at(t.c1, t.c12) * self.gravity_parameters();
+            - gravity_regressor_at(t.c1, t.c12) * self.p_q;
         // M(q) is SPD with a closed-form 2×2 inverse; avoid a general solver on the hot path.
         let m = self.inertia_at(t.c2);
         let det = m.m11 * m.m22 - m.m12 * m.m21;
@@ -358,6 +435,35 @@ mod tests {
         assert!(worst > 0.0, "the identities round differently somewhere");
         let zero = Trig::new(&Vector2::zeros());
         assert_eq!((zero.s12, zero.c12), (0.0, 1.0));
+    }
+
+    /// `Dynamics` evaluates Eq.(59) from coefficients computed once; the result must be the bits
+    /// of each formula written whole, for parameters other than the paper's too.
+    #[test]
+    fn precomputed_coefficients_give_the_whole_formulas_bits() {
+        for k in 0..300 {
+            let a = k as f64 * 0.61;
+            let mut p = FjrParams::paper();
+            p.link_length = Vector2::new(0.3 + 0.2 * a.sin().abs(), 0.7);
+            p.com_distance = Vector2::new(0.11 + 0.1 * (1.3 * a).cos().abs(), 0.17 + 0.01 * a);
+            p.link_mass = Vector2::new(1.0 + a.cos().abs(), 2.3 + 0.1 * a);
+            p.link_inertia = Vector2::new(0.41, 0.5 + 0.001 * a);
+            let (q, dq) = (
+                Vector2::new(a.cos(), 3.0 * (0.7 * a).sin()),
+                Vector2::new(1.0 - 0.01 * a, a.sin()),
+            );
+            let (l1, r1, r2) = (p.link_length.x, p.com_distance.x, p.com_distance.y);
+            let (m1, m2) = (p.link_mass.x, p.link_mass.y);
+            let (i1, i2) = (p.link_inertia.x, p.link_inertia.y);
+            let (s2, c2) = q.y.sin_cos();
+            let m11 = m1 * r1 * r1 + m2 * (l1 * l1 + r2 * r2 + 2.0 * l1 * r2 * c2) + i1 + i2;
+            let m12 = m2 * (r2 * r2 + l1 * r2 * c2) + i2;
+            let m22 = m2 * r2 * r2 + i2;
+            assert_eq!(p.inertia(&q), Matrix2::new(m11, m12, m12, m22));
+            let h = m2 * l1 * r2 * s2;
+            let c = Vector2::new(-2.0 * h * dq.x * dq.y - h * dq.y * dq.y, h * dq.x * dq.x);
+            assert_eq!(p.coriolis(&q, &dq), c);
+        }
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! The simulated plant: the true FJR model, RK4 with substeps, optional joint limits.
 
 use crate::integrator::rk4_step;
-use crate::model::{FjrParams, FjrState, Trig};
+use crate::model::{Dynamics, FjrParams, FjrState, Trig};
 use nalgebra::Vector2;
 
 /// Soft joint limits: a stiff unilateral spring-damper beyond \[lower, upper\] (an end stop).
@@ -49,6 +49,8 @@ pub struct PlantConfig {
 #[derive(Debug, Clone)]
 pub struct Plant {
     cfg: PlantConfig,
+    /// `cfg.model.dynamics()`, computed once for every RK4 stage.
+    dynamics: Dynamics,
     state: FjrState,
 }
 
@@ -56,7 +58,12 @@ impl Plant {
     /// A plant at its configured initial state.
     pub fn new(cfg: PlantConfig) -> Self {
         let state = cfg.initial;
-        Self { cfg, state }
+        let dynamics = cfg.model.dynamics();
+        Self {
+            cfg,
+            dynamics,
+            state,
+        }
     }
 
     /// Current state.
@@ -83,7 +90,7 @@ impl Plant {
         if let Some(lim) = &self.cfg.joint_limits {
             tau_ext += lim.torque(&x.q, &x.dq);
         }
-        m.derivative_at(&t, x, tau, &tau_ext)
+        self.dynamics.derivative_at(&t, x, tau, &tau_ext)
     }
 
     /// Advances one control period `dt` from time `t` with `tau` held constant and the tip force
