@@ -25,7 +25,9 @@ pub struct MetricsAcc {
     max_excursion: Option<f64>,
     saturated: usize,
     n: usize,
-    last: Option<Sample>,
+    /// Time and link position of the last sample (all that `finish` reads of it; a whole
+    /// `Sample` is some 350 bytes to copy every period).
+    last: Option<(f64, Vector2<f64>)>,
     prev_outside: bool,
     prev_omega: f64,
     energy: f64,
@@ -109,7 +111,7 @@ impl MetricsAcc {
         self.prev_outside = outside;
         self.prev_omega = omega;
         self.n += 1;
-        self.last = Some(*s);
+        self.last = Some((s.t, s.state.q));
     }
 
     /// ∫ Σᵢ |τᵢ θ̇ᵢ| dt over the samples so far \[J\]: the mechanical energy the motors put out
@@ -128,12 +130,12 @@ impl MetricsAcc {
             if step.abs() > 1e-12 {
                 overshoot_pct[i] = 100.0 * self.over[i] / step.abs();
             }
-            if let Some(s) = &self.last {
-                final_error[i] = (s.state.q[i] - q_d[i]).abs();
+            if let Some((_, q)) = &self.last {
+                final_error[i] = (q[i] - q_d[i]).abs();
             }
         }
         Metrics {
-            duration: self.last.map_or(0.0, |s| s.t),
+            duration: self.last.map_or(0.0, |(t, _)| t),
             overshoot_pct,
             settling_time: self.settling,
             final_error,
@@ -144,7 +146,7 @@ impl MetricsAcc {
             omega_first_below_half: self.omega_first_below_half,
             omega_last_above_half: self.omega_last_above_half,
             max_excursion_during_events: self.max_excursion,
-            final_error_norm: self.last.map_or(f64::NAN, |s| (s.state.q - q_d).norm()),
+            final_error_norm: self.last.map_or(f64::NAN, |(_, q)| (q - q_d).norm()),
             saturated_fraction: if self.n == 0 {
                 0.0
             } else {
