@@ -209,12 +209,20 @@ pub struct FjrState {
 impl FjrState {
     /// True when every component is finite.
     pub fn is_finite(&self) -> bool {
-        self.q
-            .iter()
-            .chain(self.dq.iter())
-            .chain(self.theta.iter())
-            .chain(self.dtheta.iter())
-            .all(|v| v.is_finite())
+        // The eight values written out: the chained iterators were not unrolled (the offline
+        // loop checks every period).
+        [
+            self.q.x,
+            self.q.y,
+            self.dq.x,
+            self.dq.y,
+            self.theta.x,
+            self.theta.y,
+            self.dtheta.x,
+            self.dtheta.y,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
     }
 
     /// `self + h·d`, the RK4 stage combination.

@@ -80,13 +80,15 @@ pub fn check_divergence(s: &Sample) -> Option<String> {
     if !s.out.tau.iter().all(|t| t.is_finite()) {
         return Some(format!("non-finite torque {:?}", s.out.tau));
     }
-    let v = s.state.dq.amax().max(s.state.dtheta.amax());
+    // Largest |q̇ᵢ|, |θ̇ᵢ| (all finite here), written out rather than nalgebra's generic `amax`.
+    let amax = |v: &Vector2<f64>| v.x.abs().max(v.y.abs());
+    let v = amax(&s.state.dq).max(amax(&s.state.dtheta));
     if v > RUNAWAY_VELOCITY {
         return Some(format!(
             "runaway velocity {v:.3e} rad/s (> {RUNAWAY_VELOCITY:e})"
         ));
     }
-    let tau = s.out.tau.amax();
+    let tau = amax(&s.out.tau);
     if tau > RUNAWAY_TORQUE {
         return Some(format!(
             "runaway torque {tau:.3e} N·m (> {RUNAWAY_TORQUE:e})"
