@@ -5,33 +5,47 @@ use crate::run::{Outcome, CONDITION_COLUMNS};
 use crate::spec::Spec;
 use std::fmt::Write as _;
 
-/// The outcome columns after `run` and the axes, in order.
-pub const OUTCOME_COLUMNS: &[&str] = &[
-    "status",
-    "error",
-    "diverged_at",
-    "settled",
-    "overshoot_pct1",
-    "overshoot_pct2",
-    "settling_time1",
-    "settling_time2",
-    "final_error1",
-    "final_error2",
-    "final_error_norm",
-    "max_abs_tau1",
-    "max_abs_tau2",
-    "max_excursion_during_events",
-    "saturated_fraction",
-    "energy",
-    "eq46",
-    "eq47_omega1",
-    "eq47_omega0",
-    "eq57_line1",
-    "eq57_line2",
-    "eq57_line3",
-    "conditions_holding",
-    "conditions_all",
-];
+/// The outcome columns after `run` and the axes, in order. The six condition columns are
+/// [`CONDITION_COLUMNS`] (spelled there only, in the gain checker's order).
+pub const OUTCOME_COLUMNS: &[&str] = &concat::<24>(&[
+    &[
+        "status",
+        "error",
+        "diverged_at",
+        "settled",
+        "overshoot_pct1",
+        "overshoot_pct2",
+        "settling_time1",
+        "settling_time2",
+        "final_error1",
+        "final_error2",
+        "final_error_norm",
+        "max_abs_tau1",
+        "max_abs_tau2",
+        "max_excursion_during_events",
+        "saturated_fraction",
+        "energy",
+    ],
+    &CONDITION_COLUMNS,
+    &["conditions_holding", "conditions_all"],
+]);
+
+/// The column lists `parts` one after the other (N: their total length, checked at compile time).
+const fn concat<const N: usize>(parts: &[&[&'static str]]) -> [&'static str; N] {
+    let mut out = [""; N];
+    let (mut k, mut p) = (0, 0);
+    while p < parts.len() {
+        let mut i = 0;
+        while i < parts[p].len() {
+            out[k] = parts[p][i];
+            k += 1;
+            i += 1;
+        }
+        p += 1;
+    }
+    assert!(k == N, "OUTCOME_COLUMNS: N is not the number of columns");
+    out
+}
 
 /// One run's result.
 #[derive(Debug, Clone, PartialEq)]
@@ -145,5 +159,37 @@ pub fn run(spec: &Spec, i: usize) -> Row {
         run: i,
         values,
         outcome,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    /// The CSV line of a judged run has one field per header column, and the condition columns
+    /// (named in `run::CONDITION_COLUMNS` only) hold the run's condition flags in that order.
+    #[test]
+    fn a_rows_fields_line_up_with_the_header() {
+        let text = "base: {params_files: [config/paper.yaml]}\nduration: 0.2\ndesign: grid\nparameters:\n  controller:gains.lambda_theta: {range: [2.0, 40.0], steps: 2}\n";
+        let spec =
+            Spec::parse(text, &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")).unwrap();
+        let header = header(&spec);
+        assert_eq!(header.len(), 2 + OUTCOME_COLUMNS.len());
+        for i in 0..spec.runs() {
+            let r = run(&spec, i);
+            let o = r.outcome.as_ref().unwrap();
+            let line = r.csv_line();
+            let fields: Vec<&str> = line.split(',').collect();
+            assert_eq!(fields.len(), header.len(), "{line}");
+            let field = |name: &str| fields[header.iter().position(|h| h == name).unwrap()];
+            for (name, flag) in CONDITION_COLUMNS.iter().zip(o.conditions) {
+                assert_eq!(field(name), flag.to_string(), "{name} in {line}");
+            }
+            let holding = o.conditions.iter().filter(|&&c| c).count();
+            assert_eq!(field("conditions_holding"), holding.to_string());
+            assert_eq!(field("conditions_all"), (holding == 6).to_string());
+            assert_eq!(field("status"), "ok");
+        }
     }
 }
