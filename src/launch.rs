@@ -2,25 +2,25 @@
 //! ROS 2 tool would see (`fjr/controller/state`, `fjr/controller/mode`) and reports it to a
 //! [`LaunchObserver`] (`fjr launch` prints it; this module prints nothing).
 
-use fjr_controller_node::node::{ControllerNode, ControllerSummary};
+use fjr_controller_node::node::{Answered, ControllerNode, ControllerSummary};
 use fjr_core::config::{ClockMode, ScenarioParams, SharedSettings, CONTROLLER_NODE, PLANT_NODE};
 use fjr_core::controller::Mode;
 use fjr_core::metrics::Metrics;
 use fjr_core::model::FjrState;
 use fjr_core::params::ParamError;
 use fjr_core::sim::{Sample, Scenario};
-use fjr_msgs::convert::{mode_from_str, parse_controller_state};
-use fjr_msgs::{Float64MultiArray, StringMsg};
+use fjr_msgs::convert::mode_from_str;
+use fjr_msgs::StringMsg;
 use fjr_plant_node::node::{PlantNode, PlantSummary};
 use fjr_ros::catalogue;
 use fjr_ros::context::{create_node_context, ContextError, ToolNode, ToolNodeError};
 use fjr_ros::names::{NameError, NodeIdentity};
 use fjr_ros::ros_args::RosArgs;
 use fjr_ros::topics::TopicError;
-use ros2_client::qos::History;
 use ros2_client::Subscription;
 use std::error::Error;
 use std::path::PathBuf;
+use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
 use tokio::task::JoinHandle;
@@ -196,9 +196,6 @@ pub fn resolve(opts: &LaunchOptions) -> Result<ScenarioParams, ParamError> {
     ScenarioParams::from_files(&opts.params_files, &plant, &ctrl, &opts.namespace)
 }
 
-/// History depth of the monitor's state subscription (about 0.15 s of lockstep states).
-const MONITOR_DEPTH: usize = 1000;
-
 /// Runs both nodes until the scenario time reaches `opts.duration` or `stop` turns true
 /// ([`launch_observed`] with no observer).
 pub async fn launch(
@@ -254,15 +251,17 @@ pub async fn launch_observed(
     let ctrl_ctx = node_context(CONTROLLER_NODE, CONTROLLER_ENCLAVE)?;
     let plant_ctx = node_context(PLANT_NODE, PLANT_ENCLAVE)?;
     let (stop_tx, stop_rx) = watch::channel(false);
-    let controller = ControllerNode::new(
+    let mut controller = ControllerNode::new(
         &ctrl_ctx,
         identity(CONTROLLER_NODE, &opts.namespace)?,
         params.controller.clone(),
     )
     .map_err(LaunchError::node(CONTROLLER_NODE))?;
-    // The monitor's readers exist before the controller's writers, in the same participant: they
-    // match as the writers are created. (ros2-client's `wait_for_publisher` would need a spinner,
-    // which fjr does not run; see fjr_ros::param_server.)
+    // Every answer in process (see Monitor); the mode reader exists before the controller's
+    // writer, in the same participant: they match as the writer is created. (ros2-client's
+    // `wait_for_publisher` would need a spinner, which fjr does not run; see
+    // fjr_ros::param_server.)
+    let answers = controller.answers();
     let ctrl_task = tokio::spawn(controller.run(stop_rx.clone()));
     let plant = PlantNode::new(
         &plant_ctx,
@@ -280,6 +279,7 @@ pub async fn launch_observed(
     let plant = monitor
         .run(
             &mut collector,
+            &answers,
             observer,
             plant_task,
             (&mut stop, &stop_tx),
@@ -308,17 +308,20 @@ pub async fn launch_observed(
     Ok(result)
 }
 
-/// The monitor node: what any ROS 2 tool would see of the run.
+/// The monitor: every answer of the controller, taken in process ([`ControllerNode::answers`]),
+/// and the latched mode topic as any ROS 2 tool sees it. The answers used to come over DDS
+/// (`fjr/controller/state`, a reader in the nodes' participant): its event-loop thread then
+/// delivered every state a second time, on the round trip's path, and the monitor parsed each
+/// one; and `user_topics.rate` may now leave only some of them on the topic.
 struct Monitor {
-    state_sub: Subscription<Float64MultiArray>,
     mode_sub: Subscription<StringMsg>,
     // Dropped after its subscriptions (fields drop in declaration order).
     tool: ToolNode,
 }
 
 impl Monitor {
-    /// Creates the context, the monitor node in it and its subscriptions to
-    /// `fjr/controller/{state,mode}`.
+    /// Creates the context, the monitor node in it and its subscription to
+    /// `fjr/controller/mode`.
     fn new(
         domain: Option<u16>,
         namespace: &str,
@@ -327,24 +330,10 @@ impl Monitor {
         let id = identity("fjr_launch_monitor", namespace)?;
         let mut tool =
             ToolNode::new_in_enclave(domain, &id, enclave).map_err(LaunchError::Monitor)?;
-        // A deep reader history: in lockstep the loop can outrun the monitor for a while (a loaded
-        // machine), and keep-last 10 would then drop states the summary needs.
-        let state_qos = catalogue::CONTROLLER_STATE
-            .subscription_qos()
-            .history(History::KeepLast {
-                depth: MONITOR_DEPTH,
-            });
-        let state_sub = catalogue::CONTROLLER_STATE
-            .subscription_with(&mut tool.node, &id, &state_qos)
-            .map_err(LaunchError::MonitorTopic)?;
         let mode_sub = catalogue::CONTROLLER_MODE
             .subscription(&mut tool.node, &id)
             .map_err(LaunchError::MonitorTopic)?;
-        Ok(Self {
-            state_sub,
-            mode_sub,
-            tool,
-        })
+        Ok(Self { mode_sub, tool })
     }
 
     /// Collects what the nodes publish into `c` (reporting to `observer`) until the plant has
@@ -354,6 +343,7 @@ impl Monitor {
     async fn run(
         &self,
         c: &mut Collector,
+        answers: &Receiver<Answered>,
         observer: &mut dyn LaunchObserver,
         plant_task: JoinHandle<anyhow::Result<PlantSummary>>,
         (stop, stop_tx): (&mut watch::Receiver<bool>, &watch::Sender<bool>),
@@ -373,13 +363,6 @@ impl Monitor {
                 at.saturating_duration_since(Instant::now()).min(tick)
             }));
             tokio::select! {
-                r = self.state_sub.async_take() => {
-                    if let Ok((a, _)) = r {
-                        if c.state(&a) {
-                            last_rx = Instant::now();
-                        }
-                    }
-                }
                 r = self.mode_sub.async_take() => {
                     if let Ok((s, _)) = r {
                         if let Some((t, m)) = c.mode(&s.data) {
@@ -399,6 +382,15 @@ impl Monitor {
                     if *stop.borrow() { let _ = stop_tx.send(true); }
                 }
                 _ = timeout => {}
+            }
+            // The answers since the last look, every tick: nothing wakes per answer.
+            let mut any = false;
+            while let Ok(a) = answers.try_recv() {
+                c.answer(&a);
+                any = true;
+            }
+            if any {
+                last_rx = Instant::now();
             }
             observer.tick(c.latest());
             if stop_controller_at.is_some_and(|at| Instant::now() >= at) {
@@ -440,11 +432,11 @@ impl Collector {
         }
     }
 
-    /// Records a `fjr/controller/state` message; false if it is not a controller state.
-    fn state(&mut self, a: &Float64MultiArray) -> bool {
-        let Some((stamp, m, out)) = parse_controller_state(a) else {
-            return false;
-        };
+    /// Records an answer of the controller.
+    fn answer(&mut self, a: &Answered) {
+        // Seconds, as `fjr/controller/state` carries them.
+        let stamp = a.stamp.as_secs_f64();
+        let (m, out) = (a.measurement, a.output);
         let t0 = *self.t0.get_or_insert(stamp);
         // Scenario time: exact k·dt in lockstep (stamps are sim time), the stamp offset from the
         // first answered state in realtime.
@@ -465,7 +457,6 @@ impl Collector {
             f_e: m.f_e,
             out,
         });
-        true
     }
 
     /// Records a `fjr/controller/mode` message: the mode and the scenario time of the latest

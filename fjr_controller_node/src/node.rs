@@ -9,6 +9,7 @@ use fjr_core::config::{
     controller_config, ControllerSettings, StateInput, CONTROLLER_NODE, CONTROLLER_PARAMS,
     PLANT_PARAMS,
 };
+use fjr_core::controller::{Measurement, Output};
 use fjr_core::nalgebra::Vector2;
 use fjr_core::params::ParamSet;
 use fjr_msgs::convert::{controller_state, torque_command};
@@ -21,6 +22,7 @@ use fjr_ros::sentinel::Watched;
 use fjr_ros::shell::{run_loop, DdsBase, NodeDecl, NodeShell};
 use fjr_ros::topics::received;
 use ros2_client::{Context, Subscription};
+use std::sync::mpsc::{channel, Receiver, Sender};
 use tokio::sync::watch;
 
 pub use crate::run::ControllerSummary;
@@ -128,7 +130,22 @@ impl Inputs {
 struct DdsController {
     out: Outputs,
     inputs: Inputs,
+    /// Every new answer, in process ([`ControllerNode::answers`]).
+    tap: Option<Sender<Answered>>,
     base: DdsBase,
+}
+
+/// A new answer as [`ControllerNode::answers`] gives it: the stamp of the state answered, the
+/// state and the output, all of them (whatever `user_topics.rate` leaves on
+/// `fjr/controller/state`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Answered {
+    /// The stamp of the state (and of the command).
+    pub stamp: Time,
+    /// The state answered.
+    pub measurement: Measurement,
+    /// The controller's output.
+    pub output: Output,
 }
 
 /// The controller node: its DDS port and its loop's settings.
@@ -158,9 +175,23 @@ impl ControllerNode {
         let mut base = DdsBase::new(ctx, shell, watched, "inputs", realtime);
         inputs.register(&mut base);
         Ok(Self {
-            port: DdsController { out, inputs, base },
+            port: DdsController {
+                out,
+                inputs,
+                tap: None,
+                base,
+            },
             settings,
         })
+    }
+
+    /// Every new answer from now on, in the process that runs the node (`fjr launch`'s monitor):
+    /// no DDS reader, no parsing, nothing on the answer's way but a channel send, and every
+    /// answer whatever `user_topics.rate` leaves on the topic. Repeats are not sent.
+    pub fn answers(&mut self) -> Receiver<Answered> {
+        let (tx, rx) = channel();
+        self.port.tap = Some(tx);
+        rx
     }
 
     /// Answers states until `stop` turns true.
@@ -211,16 +242,26 @@ impl ControllerPort for DdsController {
         std::thread::yield_now();
     }
 
-    fn publish_answer(&mut self, stamp: Time, a: &Answer) {
+    fn publish_answer(&mut self, stamp: Time, a: &Answer, state: bool) {
+        if let Some(tap) = &self.tap {
+            // A receiver that is gone only stops the copies.
+            let _ = tap.send(Answered {
+                stamp,
+                measurement: a.measurement,
+                output: a.output,
+            });
+        }
         if let Some(p) = &mut self.out.ros2_control {
             p.publish(Float64MultiArray {
                 data: a.output.tau.as_slice().to_vec(),
                 ..Default::default()
             });
         }
-        self.out
-            .state
-            .publish(controller_state(stamp, &a.measurement, &a.output));
+        if state {
+            self.out
+                .state
+                .publish(controller_state(stamp, &a.measurement, &a.output));
+        }
         if let Some(mode) = a.mode_changed {
             self.out.mode.publish(StringMsg::from(mode.as_str()));
         }

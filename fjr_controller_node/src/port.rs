@@ -42,9 +42,9 @@ pub trait ControllerPort: NodePort {
     /// Publishes the command answering the state `stamp` (`fjr/torque_cmd`): the answer itself,
     /// published first.
     fn publish_command(&mut self, stamp: Time, tau: &Vector2<f64>);
-    /// Publishes what users see of a new answer: `fjr/controller/state`, the mode on a change,
-    /// the ros2_control output.
-    fn publish_answer(&mut self, stamp: Time, answer: &Answer);
+    /// Publishes what users see of a new answer: the mode on a change, the ros2_control output,
+    /// and `fjr/controller/state` when `state` (`user_topics.rate`).
+    fn publish_answer(&mut self, stamp: Time, answer: &Answer, state: bool);
 }
 
 /// A command the memory controller published.
@@ -68,6 +68,8 @@ pub struct MemoryController {
     pub commands: Vec<Command>,
     /// Every new answer published for users.
     pub answers: Vec<Answer>,
+    /// The stamps of the answers also published on `fjr/controller/state`.
+    pub states: Vec<Time>,
 }
 
 impl Default for MemoryController {
@@ -77,6 +79,7 @@ impl Default for MemoryController {
             inbox: Inbox::default(),
             commands: Vec::new(),
             answers: Vec::new(),
+            states: Vec::new(),
         }
     }
 }
@@ -105,7 +108,10 @@ impl ControllerPort for MemoryController {
         });
     }
 
-    fn publish_answer(&mut self, _stamp: Time, answer: &Answer) {
+    fn publish_answer(&mut self, stamp: Time, answer: &Answer, state: bool) {
         self.answers.push(*answer);
+        if state {
+            self.states.push(stamp);
+        }
     }
 }

@@ -8,6 +8,7 @@ use crate::logic::{Answer, ControllerLogic, Part, Stamp};
 use crate::port::{ControllerPort, StateMsg};
 use fjr_core::config::ControllerSettings;
 use fjr_core::controller::Measurement;
+use fjr_core::window::Decimation;
 use fjr_msgs::convert::{joint_state_pv, plant_measurement, wrench_force, BASE_FRAME};
 use fjr_msgs::Time;
 use fjr_ros::port::{BasePort, Cadence, Level, Wake};
@@ -40,12 +41,15 @@ pub struct ControllerLoop<P: ControllerPort> {
     last_stamp: Time,
     publish_times: PublishTimes,
     diag: Cadence,
+    /// Which answers go to `fjr/controller/state` (`user_topics.rate`).
+    users: Decimation,
 }
 
 impl<P: ControllerPort> ControllerLoop<P> {
     /// The loop of a controller with `settings` over `port`.
     pub fn new(port: P, settings: ControllerSettings) -> Self {
         Self {
+            users: settings.shared.user_decimation(),
             port,
             logic: ControllerLogic::from_settings(settings),
             last_stamp: Time::ZERO,
@@ -129,6 +133,10 @@ impl<P: ControllerPort> ControllerLoop<P> {
         self.port
             .base_mut()
             .apply_param_changes(|p| logic.retune(p));
+        let shared = &self.logic.settings().shared;
+        self.users = self
+            .users
+            .retuned(shared.user_topics_rate, shared.control_rate);
         if self.logic.check_stale(t) {
             self.port.base().log(
                 Level::Warn,
@@ -178,7 +186,8 @@ impl<P: ControllerPort> ControllerLoop<P> {
         self.port.repair();
         self.port.publish_command(stamp, &a.output.tau);
         if !a.repeated {
-            self.port.publish_answer(stamp, a);
+            let state = self.users.take(stamp.as_nanos());
+            self.port.publish_answer(stamp, a, state);
             if let Some(mode) = a.mode_changed {
                 self.port.base().log(
                     Level::Info,

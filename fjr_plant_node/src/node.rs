@@ -179,9 +179,15 @@ impl PlantPort for DdsPlant {
     /// answer waits for it: so the loop publishes the controller's sample alone and hands the
     /// state to a thread of normal priority for `joint_states`, `motor_states`, `fjr/wrench` (and
     /// `/clock`), published at once where a CPU is free (the same stamps and values).
-    fn publish_state(&mut self, stamp: Time, state: &PlantState, in_order: bool) -> Option<u64> {
+    fn publish_state(
+        &mut self,
+        stamp: Time,
+        state: &PlantState,
+        in_order: bool,
+        users: bool,
+    ) -> Option<u64> {
         self.out.dynamic.publish(dynamic_joint_state(stamp, state));
-        self.users.send(stamp, *state, in_order)
+        self.users.send(stamp, *state, in_order, users)
     }
 
     fn finish(&mut self) {

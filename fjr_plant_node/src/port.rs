@@ -18,11 +18,18 @@ pub trait PlantPort: NodePort {
     fn take_clock(&mut self) -> Option<Time>;
     /// The newest `/clock` time taken (`None` before the first, or when not following one).
     fn clock(&self) -> Option<Time>;
-    /// Publishes state `stamp`: the controller's sample (`dynamic_joint_states`) at once, the
-    /// users' topics (`joint_states`, `motor_states`, `fjr/wrench`, `/clock` in lockstep) in the
-    /// loop's order when `in_order`, else handed on without waiting. Some(total dropped) when the
-    /// users' topics fell behind (first drop and every 1000th).
-    fn publish_state(&mut self, stamp: Time, state: &PlantState, in_order: bool) -> Option<u64>;
+    /// Publishes state `stamp`: the controller's sample (`dynamic_joint_states`) at once, and
+    /// `/clock` in lockstep; the users' topics (`joint_states`, `motor_states`, `fjr/wrench`) when
+    /// `users` (`user_topics.rate`), in the loop's order when `in_order`, else handed on without
+    /// waiting. Some(total dropped) when the users' topics fell behind (first drop and every
+    /// 1000th).
+    fn publish_state(
+        &mut self,
+        stamp: Time,
+        state: &PlantState,
+        in_order: bool,
+        users: bool,
+    ) -> Option<u64>;
     /// Every state handed on is published; the users' topics stop.
     fn finish(&mut self) {}
 }
@@ -47,6 +54,8 @@ pub struct Published {
     pub stamp: Time,
     /// The state.
     pub state: PlantState,
+    /// Also on the users' topics.
+    pub users: bool,
 }
 
 /// The peer in memory: what arrives, and after how long, in answer to each published state.
@@ -132,11 +141,18 @@ impl PlantPort for MemoryPlant {
         self.clock
     }
 
-    fn publish_state(&mut self, stamp: Time, state: &PlantState, _in_order: bool) -> Option<u64> {
+    fn publish_state(
+        &mut self,
+        stamp: Time,
+        state: &PlantState,
+        _in_order: bool,
+        users: bool,
+    ) -> Option<u64> {
         let p = Published {
             at: self.base.now(),
             stamp,
             state: *state,
+            users,
         };
         self.published.push(p);
         if let Some(r) = self.responder.as_mut() {

@@ -14,6 +14,7 @@ use crate::schedule::{
 use fjr_core::config::{ClockMode, PlantRuntime, PlantSettings, SharedSettings};
 use fjr_core::nalgebra::Vector2;
 use fjr_core::params::ParamError;
+use fjr_core::window::Decimation;
 use fjr_msgs::convert::{joint_state_effort, wrench_force, PlantState, BASE_FRAME};
 use fjr_msgs::{JointState, Time};
 use fjr_ros::port::{BasePort, Cadence, Level, Received, Wake};
@@ -58,6 +59,8 @@ pub struct PlantLoop<P: PlantPort> {
     lockstep: Lockstep,
     answers: AnswerTracker,
     last_phase: Phase,
+    /// Which states go to the users' topics (`user_topics.rate`).
+    users: Decimation,
 }
 
 impl<P: PlantPort> PlantLoop<P> {
@@ -65,6 +68,7 @@ impl<P: PlantPort> PlantLoop<P> {
     pub fn new(port: P, settings: PlantSettings) -> Self {
         let timing = timing(&settings.shared);
         let diag_period = settings.shared.diagnostics_period;
+        let users = settings.shared.user_decimation();
         let logic = PlantLogic::from_settings(settings);
         Self {
             port,
@@ -77,6 +81,7 @@ impl<P: PlantPort> PlantLoop<P> {
             answers: AnswerTracker::default(),
             last_phase: logic.phase(),
             logic,
+            users,
         }
     }
 
@@ -348,7 +353,8 @@ impl<P: PlantPort> PlantLoop<P> {
         };
         self.answers.publishing(stamp.as_nanos(), self.wall_ns());
         let in_order = self.timing != Timing::Realtime;
-        if let Some(n) = self.port.publish_state(stamp, &state, in_order) {
+        let users = self.users.take(stamp.as_nanos());
+        if let Some(n) = self.port.publish_state(stamp, &state, in_order, users) {
             self.log(
                 Level::Warn,
                 format_args!(
@@ -363,11 +369,13 @@ impl<P: PlantPort> PlantLoop<P> {
     fn drain_inputs(&mut self, now: f64) -> Option<Time> {
         let logic = &mut self.logic;
         let diag_period = &mut self.diag_period;
+        let users = &mut self.users;
         self.port.base_mut().apply_param_changes(|p| {
             let r = PlantRuntime::from_params(p)?;
             let shared = SharedSettings::from_params(p)?;
             logic.set_settings(Settings::from_runtime(&r));
             *diag_period = shared.diagnostics_period;
+            *users = users.retuned(shared.user_topics_rate, shared.control_rate);
             Ok::<(), ParamError>(())
         });
         let newest = self.take_commands(now);

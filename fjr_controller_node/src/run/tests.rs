@@ -333,3 +333,29 @@ fn the_loop_stops_when_asked_and_fails_when_the_transport_ends() {
     c.port.base.transport_ends_at = Some(ms(30.0));
     assert!(c.run().is_err());
 }
+
+/// `user_topics.rate` at 250 Hz: every state is answered and commanded, `fjr/controller/state`
+/// gets the first answer of each 4 ms of the stamps (a lost state 8 leaves 9 in its place), the
+/// mode still goes out with each change.
+#[test]
+fn controller_state_goes_out_at_user_topics_rate_and_every_command_still_goes() {
+    let p = params(&[("user_topics.rate", ParamValue::Double(250.0))]);
+    let mut c = controller(&p);
+    arrive_each(&mut c, (0..20).filter(|&k| k != 8));
+    c.port.base.stop_at = Some(ms(50.0));
+    let summary = c.run().unwrap();
+    assert_eq!(summary.counters.answered, 19);
+    let port = c.port();
+    assert_eq!(port.commands.len(), 19);
+    assert_eq!(port.answers.len(), 19);
+    let states: Vec<i64> = port
+        .states
+        .iter()
+        .map(|t| t.as_nanos() / 1_000_000)
+        .collect();
+    assert_eq!(states, [0, 4, 9, 12, 16]);
+    assert_eq!(
+        port.answers[0].mode_changed,
+        Some(fjr_core::controller::Mode::VibrationSuppression)
+    );
+}

@@ -179,6 +179,19 @@ impl ControllerSettings {
             gamma_theta_bo: p.adaptation_gamma_theta_bo,
             gamma_theta_do: p.adaptation_gamma_theta_do,
         };
+        p.shared.check()?;
+        if p.state_input == StateInput::SeparateTopics && !p.shared.user_decimation().every() {
+            return Err(ParamError::invalid(
+                SharedSettings::user_topics_rate.name,
+                ParamValue::Double(p.shared.user_topics_rate),
+                format!(
+                    "must be 0 (every period) with {} = {}: the controller's states come from \
+                     the users' topics",
+                    ControllerParams::state_input.name,
+                    p.state_input.as_str()
+                ),
+            ));
+        }
         let p_theta_o0 = p.estimates_p_theta_o;
         for i in 0..2 {
             if p_theta_o0[i] <= 0.0 {

@@ -70,6 +70,12 @@ declare_params! {
             lockstep the plant is the clock.";
         diagnostics_period: f64 = "diagnostics_period", 1.0, Range(0.01, 3600.0), "s", Runtime,
             "Period of /diagnostics messages.";
+        user_topics_rate: f64 = "user_topics.rate", 0.0, NonNegative, "Hz", Runtime,
+            "Rate of the users' topics (joint_states, motor_states, fjr/wrench, \
+            fjr/controller/state): 0 publishes every period (control_rate); r > 0 (≤ \
+            control_rate) the first state of each 1/r of the stamps, as drivers publish joint \
+            states at 100–250 Hz. The control stream (dynamic_joint_states, fjr/torque_cmd), \
+            /clock and fjr/controller/mode stay at every period and change (shared, `/**`).";
         realtime_priority: i64 = "realtime.priority", 0, Range(0.0, 98.0), "", ReadOnly,
             "0: normal scheduling. 1–98: SCHED_FIFO at this priority for the node's 1 kHz loop \
             thread (its DDS threads keep normal scheduling; needs CAP_SYS_NICE or `ulimit -r`; \
@@ -97,6 +103,27 @@ impl SharedSettings {
     /// True when the nodes stamp with simulated time: in lockstep, or following an external /clock.
     pub fn sim_time(&self) -> bool {
         self.clock_mode == ClockMode::Lockstep || self.use_sim_time
+    }
+
+    /// Checks the rules between the shared values: `user_topics.rate` ≤ `control_rate`.
+    pub fn check(&self) -> Result<(), ParamError> {
+        if self.user_topics_rate > self.control_rate {
+            return Err(ParamError::invalid(
+                Self::user_topics_rate.name,
+                crate::params::ParamValue::Double(self.user_topics_rate),
+                format!(
+                    "must be 0 (every period) or ≤ {} = {:?}",
+                    Self::control_rate.name,
+                    self.control_rate
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Which states go to the users' topics ([`crate::window::Decimation`]).
+    pub fn user_decimation(&self) -> crate::window::Decimation {
+        crate::window::Decimation::new(self.user_topics_rate, self.control_rate)
     }
 }
 

@@ -184,6 +184,7 @@ impl PlantSettings {
     /// Builds the settings from the typed parameters, checking the cross-parameter rules: joint
     /// limits ordered, force-event arrays of one length, each event well formed.
     pub fn from_typed(p: &PlantParams) -> Result<Self, ParamError> {
+        p.shared.check()?;
         let model = FjrParams {
             link_length: p.model_link_length,
             com_distance: p.model_com_distance,

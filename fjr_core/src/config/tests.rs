@@ -167,6 +167,7 @@ fn typed_settings_from_defaults_are_the_paper() {
         clock_mode: ClockMode::Realtime,
         use_sim_time: false,
         diagnostics_period: 1.0,
+        user_topics_rate: 0.0,
         realtime_priority: 0,
         realtime_cpu: -1,
         realtime_cpu_dma_latency: -1,
@@ -356,4 +357,47 @@ fn an_equilibrium_start_that_overflows_is_refused() {
     p.set("initial.theta_mode", &ParamValue::String("explicit".into()))
         .unwrap();
     assert!(plant_config(&p).is_ok());
+}
+
+#[test]
+fn user_topics_rate_is_at_most_the_control_rate_and_every_period_for_separate_topics() {
+    for specs in [PLANT_PARAMS, CONTROLLER_PARAMS] {
+        let mut p = ParamSet::defaults(specs);
+        p.set("user_topics.rate", &ParamValue::Double(250.0))
+            .unwrap();
+        assert_eq!(
+            SharedSettings::from_params(&p).unwrap().user_topics_rate,
+            250.0
+        );
+        p.set("user_topics.rate", &ParamValue::Double(1500.0))
+            .unwrap();
+        let e = if specs == PLANT_PARAMS {
+            PlantSettings::from_params(&p).unwrap_err()
+        } else {
+            ControllerSettings::from_params(&p).unwrap_err()
+        }
+        .to_string();
+        assert!(
+            e.contains("user_topics.rate")
+                && e.contains("1500")
+                && e.contains("≤ control_rate = 1000"),
+            "{e}"
+        );
+    }
+    // The negative rate is the declaration's rule.
+    let mut p = ParamSet::defaults(PLANT_PARAMS);
+    assert!(p
+        .set("user_topics.rate", &ParamValue::Double(-1.0))
+        .is_err());
+    // A controller that reads the users' topics needs every period of them.
+    let mut c = ParamSet::defaults(CONTROLLER_PARAMS);
+    c.set("state_input", &ParamValue::String("separate_topics".into()))
+        .unwrap();
+    c.set("user_topics.rate", &ParamValue::Double(250.0))
+        .unwrap();
+    let e = ControllerSettings::from_params(&c).unwrap_err().to_string();
+    assert!(
+        e.contains("user_topics.rate") && e.contains("state_input = separate_topics"),
+        "{e}"
+    );
 }

@@ -41,6 +41,7 @@ fjr_ros::repair_fields!(UserOutputs {
 });
 
 impl UserOutputs {
+    /// The users' topics of state `stamp`.
     fn publish(&mut self, stamp: Time, s: &PlantState) {
         self.joint
             .publish(joint_state(stamp, &s.q, &s.dq, &s.spring));
@@ -48,6 +49,10 @@ impl UserOutputs {
             .publish(joint_state(stamp, &s.theta, &s.dtheta, &s.tau));
         self.wrench
             .publish(wrench_stamped(stamp, BASE_FRAME, &s.f_e));
+    }
+
+    /// `/clock` at `stamp` (lockstep: every step).
+    fn tick(&mut self, stamp: Time) {
         if let Some(c) = self.clock.as_mut() {
             c.publish(stamp);
         }
@@ -87,7 +92,9 @@ impl UserTopics {
                     );
                 }
                 while let Ok((stamp, s)) = rx.recv() {
-                    locked(&shared).publish(stamp, &s);
+                    let mut o = locked(&shared);
+                    o.publish(stamp, &s);
+                    o.tick(stamp);
                 }
             })?;
         Ok(Self {
@@ -103,9 +110,17 @@ impl UserTopics {
     /// simulated time (`now` true) this thread publishes it at once, in the loop's order: the loop
     /// waits for its answer anyway, and every step is on the users' topics before the next one
     /// (a lockstep run can outrun a slow reliable reader such as a Python recorder otherwise).
-    pub fn send(&mut self, stamp: Time, s: PlantState, now: bool) -> Option<u64> {
+    /// Only `/clock` unless `users` (`user_topics.rate`).
+    pub fn send(&mut self, stamp: Time, s: PlantState, now: bool, users: bool) -> Option<u64> {
         if now {
-            locked(&self.outputs).publish(stamp, &s);
+            let mut o = locked(&self.outputs);
+            if users {
+                o.publish(stamp, &s);
+            }
+            o.tick(stamp);
+            return None;
+        }
+        if !users {
             return None;
         }
         let tx = self.tx.as_ref()?;

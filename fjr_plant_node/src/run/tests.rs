@@ -495,3 +495,46 @@ fn the_loop_stops_when_asked_and_fails_when_the_transport_ends() {
     run.port_mut().base.transport_ends_at = Some(ms(200.0));
     assert!(run.run(None).is_err());
 }
+
+/// `user_topics.rate`: every state goes to the controller, the users' topics get the first of each
+/// 1/rate of the stamps (lockstep at 250 Hz: k = 0, 4, 8, …); a runtime change applies from the
+/// next state; the trajectory is the same (bit for bit) whatever the users get.
+#[test]
+fn the_users_topics_go_out_at_user_topics_rate_and_the_control_stream_at_every_period() {
+    let rate = |r: f64| ("user_topics.rate", ParamValue::Double(r));
+    let p = params(&[lockstep(), rate(250.0)]);
+    let mut run = plant(&p, Some(controller(&p, ms(0.05), A, |_| true)));
+    let mut faster = p.plant.clone();
+    faster
+        .set("user_topics.rate", &ParamValue::Double(0.0))
+        .unwrap();
+    // Parameter changes are taken with the inputs; on the manual clock lockstep runs at 0.05 ms
+    // a step, so the change comes with the answer to state 201 and applies from state 202.
+    run.port_mut().base.param_changes.push((ms(10.1), faster));
+    run.run(Some(0.5)).unwrap();
+    let published = &run.port().published;
+    assert_eq!(published.len(), 501);
+    let switched = published
+        .iter()
+        .position(|s| s.at >= ms(10.1))
+        .expect("the change was due before the end");
+    assert_eq!(switched, 202);
+    for (k, s) in published.iter().enumerate() {
+        let want = k >= switched || k % 4 == 0;
+        assert_eq!(s.users, want, "k = {k} (rate changed at k = {switched})");
+    }
+    let mut every = plant(
+        &params(&[lockstep()]),
+        Some(controller(&p, ms(0.05), A, |_| true)),
+    );
+    every.run(Some(0.5)).unwrap();
+    let states = |r: &PlantLoop<MemoryPlant>| {
+        r.port()
+            .published
+            .iter()
+            .map(|s| (s.stamp, s.state))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(states(&run), states(&every));
+    assert!(every.port().published.iter().all(|s| s.users));
+}
