@@ -8,7 +8,7 @@ use crate::logic::{Answer, ControllerLogic, Part, Stamp};
 use crate::port::{ControllerPort, StateMsg};
 use fjr_core::config::ControllerSettings;
 use fjr_core::controller::Measurement;
-use fjr_core::window::Decimation;
+use fjr_core::decimation::Decimation;
 use fjr_msgs::convert::{joint_state_pv, plant_measurement, wrench_force, BASE_FRAME};
 use fjr_msgs::Time;
 use fjr_ros::port::{BasePort, Cadence, Level, Wake};

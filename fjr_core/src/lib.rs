@@ -40,6 +40,7 @@
 pub mod columns;
 pub mod config;
 pub mod controller;
+pub mod decimation;
 pub mod force;
 pub mod gains;
 pub mod integrator;

@@ -12,9 +12,9 @@ use crate::schedule::{
     LOCKSTEP_RESEND,
 };
 use fjr_core::config::{ClockMode, PlantRuntime, PlantSettings, SharedSettings};
+use fjr_core::decimation::Decimation;
 use fjr_core::nalgebra::Vector2;
 use fjr_core::params::ParamError;
-use fjr_core::window::Decimation;
 use fjr_msgs::convert::{joint_state_effort, wrench_force, PlantState, BASE_FRAME};
 use fjr_msgs::{JointState, Time};
 use fjr_ros::port::{BasePort, Cadence, Level, Received, Wake};

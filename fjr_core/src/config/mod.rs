@@ -121,9 +121,9 @@ impl SharedSettings {
         Ok(())
     }
 
-    /// Which states go to the users' topics ([`crate::window::Decimation`]).
-    pub fn user_decimation(&self) -> crate::window::Decimation {
-        crate::window::Decimation::new(self.user_topics_rate, self.control_rate)
+    /// Which states go to the users' topics ([`crate::decimation::Decimation`]).
+    pub fn user_decimation(&self) -> crate::decimation::Decimation {
+        crate::decimation::Decimation::new(self.user_topics_rate, self.control_rate)
     }
 }
 
