@@ -1,6 +1,6 @@
-//! `fjr launch`: both nodes in one process over real DDS, plus a monitor node that watches what any
-//! ROS 2 tool would see (`fjr/controller/state`, `fjr/controller/mode`) and reports it to a
-//! [`LaunchObserver`] (`fjr launch` prints it; this module prints nothing).
+//! `fjr launch`: both nodes in one process over real DDS, plus a monitor that takes every answer of
+//! the controller in process and reads the latched `fjr/controller/mode` as any ROS 2 tool does,
+//! and reports them to a [`LaunchObserver`] (`fjr launch` prints it; this module prints nothing).
 
 use fjr_controller_node::node::{Answered, ControllerNode, ControllerSummary};
 use fjr_core::config::{ClockMode, ScenarioParams, SharedSettings, CONTROLLER_NODE, PLANT_NODE};
@@ -154,7 +154,8 @@ impl Default for LaunchOptions {
 /// What a launch observed.
 #[derive(Debug, Clone)]
 pub struct LaunchResult {
-    /// Every controller state the monitor received, in stamp order, with t = scenario time.
+    /// Every answer of the controller (its state and output), in stamp order, with t = scenario
+    /// time.
     pub samples: Vec<Sample>,
     /// Mode transitions of the observed states (exact scenario times).
     pub transitions: Vec<(f64, Mode)>,
@@ -365,6 +366,10 @@ impl Monitor {
             tokio::select! {
                 r = self.mode_sub.async_take() => {
                     if let Ok((s, _)) = r {
+                        // The answers so far first: the mode's time is the latest state's.
+                        if c.drain(answers) {
+                            last_rx = Instant::now();
+                        }
                         if let Some((t, m)) = c.mode(&s.data) {
                             observer.mode(t, m);
                         }
@@ -384,12 +389,7 @@ impl Monitor {
                 _ = timeout => {}
             }
             // The answers since the last look, every tick: nothing wakes per answer.
-            let mut any = false;
-            while let Ok(a) = answers.try_recv() {
-                c.answer(&a);
-                any = true;
-            }
-            if any {
+            if c.drain(answers) {
                 last_rx = Instant::now();
             }
             observer.tick(c.latest());
@@ -430,6 +430,16 @@ impl Collector {
             samples: Vec::with_capacity(scenario.steps() + 1),
             modes: Vec::new(),
         }
+    }
+
+    /// Records every answer waiting in `answers`; true if there was one.
+    fn drain(&mut self, answers: &Receiver<Answered>) -> bool {
+        let mut any = false;
+        while let Ok(a) = answers.try_recv() {
+            self.answer(&a);
+            any = true;
+        }
+        any
     }
 
     /// Records an answer of the controller.
