@@ -13,7 +13,8 @@ itself under `scripts/netns` when a non-loopback interface is up, or refuses wit
               with nothing else on the path (examples/dds_floor.rs), paced at 1 kHz; both count a
               ping whose echo was not back by the next deadline as missed, as the plant counts periods
   4 lockstep  simulated s per wall s: (a) `fjr launch --lockstep` (one process),
-              (b) plant + controller processes with clock_mode:=lockstep, timed on /clock
+              (b) plant + controller processes with clock_mode:=lockstep, timed on /clock by an
+              rclpy subscriber, (c) the same two alone, timed by the plant's own summary
   5 scale     N robot pairs (-r __ns:=/robotK) in one domain, realtime 1 kHz
   6 rate      control_rate 1, 2, 4 kHz, one pair
   7 stalls    the machine itself (examples/stalls.rs): a thread spinning on every CPU counts the gaps
@@ -753,6 +754,34 @@ class Bench:
                  exit_codes={q.name: q.returncode for q in procs})
         b["plant"] = parse_plant_exit(procs[0].stderr())
         res["two_processes"] = b
+        # (c) two processes and nothing else on the domain: timed by the plant's own summary
+        # (scenario time reached) over the wall time from its first step to its stop. The rclpy
+        # /clock subscriber of (b) takes a share of this 2-CPU machine itself.
+        d = self.logdir / "4c_lockstep_two_processes_alone"
+        d.mkdir(parents=True, exist_ok=True)
+        domain = self.next_domain()
+        env = self.env(domain)
+        c = {"domain": domain}
+        procs = []
+        try:
+            plant = Proc("plant", self.node_argv(PLANT, {"clock_mode": "lockstep"}), env, d)
+            ctrl = Proc("controller", self.node_argv(CONTROLLER, {"clock_mode": "lockstep"}), env, d)
+            procs = [plant, ctrl]
+            wait_for_log([plant], r"running \(t = ", self.args.discovery_timeout, "the first step")
+            t0 = time.monotonic()
+            # About the simulated seconds of (b), at the speed (b) measured (at least 2 s of wall).
+            wall = max(2.0, sim / max(b.get("x_real_time") or 1.0, 1.0))
+            sleep_watching(procs, wall)
+            plant.interrupt()
+            plant.popen.wait(15)
+            t1 = time.monotonic()
+        finally:
+            Proc.stop_all(procs)
+        exit_ = parse_plant_exit(plant.stderr()) or {}
+        t_sim = exit_.get("t_s")
+        c.update(sim_s=t_sim, wall_s=t1 - t0, x_real_time=t_sim / (t1 - t0) if t_sim else None,
+                 plant=exit_, exit_codes={q.name: q.returncode for q in procs})
+        res["two_processes_alone"] = c
         return res
 
     def part_scale(self):
@@ -1026,6 +1055,11 @@ def render(report):
                        f"simulated in {b['wall_s']:.2f} s wall = {fmt(b['x_real_time'], 2)}x real time "
                        f"({b['wall_incl_start_s']:.2f} s incl. start-up and discovery; latency median "
                        f"{fmt(lat.get('median_us'))} µs, max {fmt(lat.get('max_us'))} µs)")
+            c = s.get("two_processes_alone")
+            if c:
+                out.append(f"lockstep (c) two processes, nothing else on the domain, timed by the plant's "
+                           f"summary: {fmt(c.get('sim_s'), 3)} s simulated in {c['wall_s']:.2f} s wall = "
+                           f"{fmt(c.get('x_real_time'), 2)}x real time")
         else:
             out.append(f"lockstep: FAILED: {s.get('error')}")
     out.append(f"(>{HISTOGRAM_RANGE_US}: the quantile fell beyond the plant's 1 s latency histogram, "
@@ -1078,6 +1112,7 @@ RANGES = [
     ("7 machine longest gap ms", ("stalls",), "longest_ms"),
     ("4a lockstep one process", ("lockstep", "one_process"), "x_real_time"),
     ("4b lockstep two processes", ("lockstep", "two_processes"), "x_real_time"),
+    ("4c lockstep two processes alone", ("lockstep", "two_processes_alone"), "x_real_time"),
 ]
 
 
