@@ -5,7 +5,7 @@ use crate::journal::Journal;
 use crate::row::{self, Row};
 use crate::spec::Spec;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 
 /// A pool of `threads` workers (0: one per CPU).
@@ -32,7 +32,8 @@ pub enum Ended {
 
 /// Runs every run of `spec` not yet in `journal` on `pool`, appending rows in batches of `batch`
 /// as they finish, calling `progress(done, total)` after each batch. With `stop_after = Some(n)`,
-/// no run starts once n have finished in this call (a hook for tests and for sweeps in slices).
+/// at most n runs start in this call (a hook for tests and for sweeps in slices): the workers
+/// count what they start, so the limit holds however fast the runs are.
 pub fn run_journal(
     spec: &Spec,
     journal: &mut Journal,
@@ -45,16 +46,21 @@ pub fn run_journal(
         .filter(|i| !journal.done().contains(i))
         .collect();
     let total = spec.runs();
-    let stop = AtomicBool::new(stop_after == Some(0));
+    // Set on a write error: nothing more is needed.
+    let stop = AtomicBool::new(false);
+    let started = AtomicUsize::new(0);
     let (tx, rx) = mpsc::channel::<Row>();
     let mut result = Ok(());
     std::thread::scope(|s| {
         let stop = &stop;
+        let started = &started;
         let todo = &todo;
         s.spawn(move || {
             pool.install(|| {
                 todo.par_iter().for_each_with(tx, |tx, &i| {
-                    if !stop.load(Ordering::Relaxed) {
+                    let admitted =
+                        stop_after.is_none_or(|n| started.fetch_add(1, Ordering::Relaxed) < n);
+                    if admitted && !stop.load(Ordering::Relaxed) {
                         // The receiver only goes away on a write error; then nothing is needed.
                         let _ = tx.send(row::run(spec, i));
                     }
@@ -68,10 +74,7 @@ pub fn run_journal(
             progress(journal.done().len(), total);
             r
         };
-        for (k, r) in rx.into_iter().enumerate() {
-            if stop_after.is_some_and(|n| k + 1 >= n) {
-                stop.store(true, Ordering::Relaxed);
-            }
+        for r in rx {
             if result.is_err() {
                 continue;
             }

@@ -43,7 +43,7 @@ fn a_stopped_sweep_resumes_and_ends_as_one_run_in_one_go() {
     let ended = engine::run_journal(&s, &mut j, &pool, 3, Some(7), |_, _| {}).unwrap();
     assert_eq!(ended, Ended::Stopped);
     let first = j.done().len();
-    assert!((7..20).contains(&first), "{first}");
+    assert_eq!(first, 7, "at most 7 runs start in the stopped call");
     drop(j);
     assert!(!out.exists(), "a stopped sweep must not look complete");
     // A kill in the middle of a write: a line without its newline at the end.
