@@ -59,7 +59,7 @@ pub fn run_journal(
             pool.install(|| {
                 todo.par_iter().for_each_with(tx, |tx, &i| {
                     let admitted =
-                        stop_after.is_none_or(|n| started.fetch_add(1, Ordering::Relaxed) < n);
+                        stop_after.map_or(true, |n| started.fetch_add(1, Ordering::Relaxed) < n);
                     if admitted && !stop.load(Ordering::Relaxed) {
                         // The receiver only goes away on a write error; then nothing is needed.
                         let _ = tx.send(row::run(spec, i));
