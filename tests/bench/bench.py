@@ -22,6 +22,10 @@ itself under `scripts/netns` when a non-loopback interface is up, or refuses wit
 
 The realtime parts (1, 2, 5, 6) also report the CPU the nodes used (cores, from /proc).
 
+With --baseline DIR (a worktree of the commit before a change, built) each part runs first with
+DIR's node binaries and `fjr`, then with this build's, in the same invocation, and a last table
+compares the two figure by figure (issue 20: the latency of a change against its baseline).
+
 With --realtime-priority P and --cpu C every loop runs as `realtime.priority:=P realtime.cpu:=C`
 (SCHED_FIFO P for the loop threads, the DDS threads on normal scheduling, all on CPU C), the rclpy
 PD process and the UDP floor under `taskset -c C chrt -f P` alike (the whole process); SCHED_FIFO needs real root, so the bench then
@@ -481,11 +485,15 @@ def period_error(windows, control_rate):
 
 
 class Bench:
-    def __init__(self, args, logdir):
+    def __init__(self, args, logdir, bin_dir=RELEASE, domain_base=None):
         self.args = args
         self.logdir = logdir
-        self.domain = args.domain_base
+        self.domain = args.domain_base if domain_base is None else domain_base
         self.results = {}
+        # The node binaries and `fjr` of the build measured (--baseline: another worktree's).
+        self.plant = bin_dir / "fjr_plant_node"
+        self.controller = bin_dir / "fjr_controller_node"
+        self.fjr = bin_dir / "fjr"
 
     def next_domain(self):
         d = self.domain
@@ -542,8 +550,8 @@ class Bench:
             # stay empty; latency, missed periods and CPU come from the plants and /proc.
             env.update(ROS_SECURITY_ENABLE="true", ROS_SECURITY_STRATEGY="Enforce",
                        ROS_SECURITY_KEYSTORE=str(self.keystore(d, domain)))
-            enclave = {PLANT: ["--enclave", "/fjr/fjr_plant_node"],
-                       CONTROLLER: ["--enclave", "/fjr/fjr_controller_node"]}
+            enclave = {self.plant: ["--enclave", "/fjr/fjr_plant_node"],
+                       self.controller: ["--enclave", "/fjr/fjr_controller_node"]}
         params = {} if rate == 1000.0 else {"control_rate": rate}
         ros = None
         plants, ctrls = [], []
@@ -554,10 +562,10 @@ class Bench:
             for k in range(1, pairs + 1):
                 ns = f"/robot{k}" if pairs > 1 else None
                 tag = f"robot{k}_" if pairs > 1 else ""
-                plants.append(Proc(f"{tag}plant", self.node_argv(PLANT, params, ns) + enclave.get(PLANT, []), env, d))
+                plants.append(Proc(f"{tag}plant", self.node_argv(self.plant, params, ns) + enclave.get(self.plant, []), env, d))
                 if controller == "ours":
                     ctrls.append(Proc(f"{tag}controller",
-                                      self.node_argv(CONTROLLER, params, ns) + enclave.get(CONTROLLER, []), env, d))
+                                      self.node_argv(self.controller, params, ns) + enclave.get(self.controller, []), env, d))
                 else:
                     argv = self.scheduled([sys.executable, RCLPY_PD] +
                                           (["--ros-args", "-r", f"__ns:={ns}"] if ns else []))
@@ -699,7 +707,7 @@ class Bench:
         domain = self.next_domain()
         latency = (["-p", f"all:realtime.cpu_dma_latency:={self.args.cpu_dma_latency}"]
                    if self.args.cpu_dma_latency >= 0 else [])
-        p = Proc("fjr_launch", [FJR, "launch", "--lockstep", "--duration", sim, *latency], self.env(domain), d)
+        p = Proc("fjr_launch", [self.fjr, "launch", "--lockstep", "--duration", sim, *latency], self.env(domain), d)
         try:
             p.popen.wait(60 + 5 * sim)
         except subprocess.TimeoutExpired:
@@ -723,7 +731,7 @@ class Bench:
         b = {"domain": domain}
         try:
             t_start = time.monotonic()
-            plant = Proc("plant", self.node_argv(PLANT, {"clock_mode": "lockstep"}), env, d)
+            plant = Proc("plant", self.node_argv(self.plant, {"clock_mode": "lockstep"}), env, d)
             procs = [plant]
             # The controller only once our /clock subscriber hears the plant (it republishes its
             # unanswered state 0, and /clock 0, every 20 ms), so that we see the clock from its start.
@@ -734,7 +742,7 @@ class Bench:
                 if time.monotonic() > deadline:
                     raise RuntimeError("the bench's /clock subscriber never heard the lockstep plant")
                 time.sleep(0.02)
-            ctrl = Proc("controller", self.node_argv(CONTROLLER, {"clock_mode": "lockstep"}), env, d)
+            ctrl = Proc("controller", self.node_argv(self.controller, {"clock_mode": "lockstep"}), env, d)
             procs.append(ctrl)
             deadline = time.monotonic() + self.args.discovery_timeout + 10 * sim
             while not ros.clock_reached.wait(0.2):
@@ -764,8 +772,8 @@ class Bench:
         c = {"domain": domain}
         procs = []
         try:
-            plant = Proc("plant", self.node_argv(PLANT, {"clock_mode": "lockstep"}), env, d)
-            ctrl = Proc("controller", self.node_argv(CONTROLLER, {"clock_mode": "lockstep"}), env, d)
+            plant = Proc("plant", self.node_argv(self.plant, {"clock_mode": "lockstep"}), env, d)
+            ctrl = Proc("controller", self.node_argv(self.controller, {"clock_mode": "lockstep"}), env, d)
             procs = [plant, ctrl]
             wait_for_log([plant], r"running \(t = ", self.args.discovery_timeout, "the first step")
             t0 = time.monotonic()
@@ -1116,6 +1124,43 @@ RANGES = [
 ]
 
 
+def _get(r, path, key):
+    for p in path:
+        r = (r or {}).get(p)
+    return None if r is None else r.get(key)
+
+
+def git_head(bin_dir):
+    """The commit of the worktree that holds `bin_dir` (…/target/release), if it is one."""
+    try:
+        return subprocess.run(["git", "-C", str(Path(bin_dir).parents[1]), "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True, timeout=10).stdout.strip() or None
+    except (OSError, IndexError, subprocess.SubprocessError):
+        return None
+
+
+def render_baseline(report):
+    """This build against the baseline measured in the same invocation, figure by figure."""
+    b = report["baseline"]
+    rows = RANGES + [("1 pair CPU, plant cores", ("pair", "cpu_cores"), "plants"),
+                     ("1 pair CPU, controller cores", ("pair", "cpu_cores"), "controllers"),
+                     ("1 pair CPU, both cores", ("pair", "cpu_cores"), "all")]
+    out = [f"this build ({(report['machine'].get('git_head') or '?')[:12]}) against the baseline "
+           f"({b.get('git_head')}, {b['bin_dir']}), each part run first with the baseline's binaries:",
+           f"{'figure':40} {'baseline':>12} {'this build':>12} {'change':>9}"]
+    for part in report["options"]["part_list"]:
+        for who, R in (("baseline", b["results"]), ("this build", report["results"])):
+            if not (R.get(part) or {}).get("ok"):
+                out.append(f"{who}: part {part} FAILED: {(R.get(part) or {}).get('error')}")
+    for label, path, key in rows:
+        x, y = _get(b["results"], path, key), _get(report["results"], path, key)
+        if x is None and y is None:
+            continue
+        ch = f"{100 * (y - x) / x:+.1f} %" if isinstance(x, (int, float)) and isinstance(y, (int, float)) and x else "-"
+        out.append(f"{label:40} {fmt(x, 2):>12} {fmt(y, 2):>12} {ch:>9}")
+    return "\n".join(out)
+
+
 def render_ranges(reports):
     """min–max over the runs of the main figures, and of the worst plant per N and per rate."""
     def get(r, path, key):
@@ -1197,6 +1242,10 @@ def parse_args(argv):
                     help="only print the medians of earlier runs' JSON (runs nothing)")
     ap.add_argument("--render", type=Path, metavar="JSON",
                     help="only print the table of an earlier run's JSON (runs nothing)")
+    ap.add_argument("--baseline", type=Path, metavar="DIR",
+                    help="also measure the build in DIR (a worktree of an earlier commit, or its target/release), "
+                         "each part first with its binaries, then with this build's, in this one invocation; "
+                         "the table compares them")
     ap.add_argument("--no-reexec", action="store_true",
                     help="refuse (exit 2) instead of re-running under scripts/netns when not isolated")
     a = ap.parse_args(argv)
@@ -1220,6 +1269,11 @@ def parse_args(argv):
         if p not in parts:
             parts.append(p)
     a.part_list = parts
+    if a.baseline is not None:
+        d = a.baseline.resolve()
+        a.baseline = d if (d / "fjr_plant_node").is_file() else d / "target" / "release"
+        if not (a.baseline / "fjr_plant_node").is_file():
+            ap.error(f"--baseline {d}: no fjr_plant_node there or in its target/release (build it first)")
     return a
 
 
@@ -1252,6 +1306,9 @@ def main(argv):
     logdir = REPO / "target" / "bench" / "logs" / date.strftime("%Y%m%d-%H%M%S")
     logdir.mkdir(parents=True, exist_ok=True)
     bench = Bench(args, logdir)
+    # The baseline on domains of its own, after this build's, and logs beside them.
+    base = (Bench(args, logdir / "baseline", args.baseline, args.domain_base + 40)
+            if args.baseline else None)
 
     def on_term(signum, frame):
         raise KeyboardInterrupt(f"signal {signum}")
@@ -1274,6 +1331,9 @@ def main(argv):
     interrupted = False
     try:
         for part in args.part_list:
+            if base:
+                base.log(f"baseline {args.baseline}:")
+                base.run(part)
             bench.run(part)
     except KeyboardInterrupt:
         interrupted = True
@@ -1292,6 +1352,8 @@ def main(argv):
         "results": bench.results,
         "ratios": ratios(bench.results),
         "log_dir": str(logdir.relative_to(REPO)),
+        "baseline": ({"bin_dir": str(args.baseline), "git_head": git_head(args.baseline),
+                      "results": base.results} if base else None),
         "notes": {
             "latency": "plant-side, in the loop: from publishing state k to receiving the command stamped k",
             "missed": "periods whose answer was not there when the next state went out",
@@ -1307,6 +1369,9 @@ def main(argv):
     args.json.write_text(json.dumps(report, indent=2, default=str) + "\n")
     print()
     print(render(report))
+    if base:
+        print()
+        print(render_baseline(report))
     print(f"\njson: {args.json}")
     failed = [p for p, r in bench.results.items() if not r.get("ok")]
     if failed:
