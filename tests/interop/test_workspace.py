@@ -532,16 +532,17 @@ def node_said(text, node, what):
     return any(n == node and what in line for n, line in node_lines(text))
 
 
-def test_launch_py_secured_passes_the_keystore_and_the_enclaves(sessions, domain_id, tmp_path):
-    """SROS2 through `ros2 launch`: the keystore from the environment, each node in the enclave the
-    launch file gives it (--enclave /fjr/<node>); the pair closes its loop secured: the plant's first
+@pytest.mark.parametrize("variant", LAUNCH_FILES)
+def test_launch_secured_passes_the_keystore_and_the_enclaves(sessions, domain_id, tmp_path, variant):
+    """SROS2 through `ros2 launch` of each front end: the keystore from the environment, each node in
+    the enclave the launch file gives it (--enclave /fjr/<node>); the pair closes its loop secured: the plant's first
     command arrives (its line `/fjr_plant_node: running (t = `; fjr's node lines are
     `[fjr_ros::logging]: <fqn>: ...`, not rclcpp's `[<node>]: ...`), and its stop summary counts
     commands."""
     from test_security import make_keystore
     ks = make_keystore(tmp_path / "keystore", domain_id)
     launch = sessions("launch", f"env ROS_SECURITY_ENABLE=true ROS_SECURITY_STRATEGY=Enforce "
-                                f"ROS_SECURITY_KEYSTORE={ks} ros2 launch fjr paper.launch.py")
+                                f"ROS_SECURITY_KEYSTORE={ks} ros2 launch fjr {variant}")
     want = (("fjr_plant_node", "SROS2 enclave /fjr/fjr_plant_node"),
             ("fjr_controller_node", "SROS2 enclave /fjr/fjr_controller_node"),
             ("fjr_plant_node", "/fjr_plant_node: running (t = "))
