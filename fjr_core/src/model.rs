@@ -250,20 +250,8 @@ impl FjrParams {
     ///
     /// M(q)q̈ = K(θ−q) + τ_ext − C(q,q̇)q̇ − D_q q̇ − g(q),   B θ̈ = τ − D_θ θ̇ − K(θ−q).
     pub fn derivative(&self, x: &FjrState, tau: &Vector2<f64>, tau_ext: &Vector2<f64>) -> FjrState {
-        self.derivative_at(&Trig::new(&x.q), x, tau, tau_ext)
-    }
-
-    /// [`FjrParams::derivative`] with the sines and cosines of `x.q` computed once (`t`), for a
-    /// caller that needs them for τ_e too ([`crate::plant::Plant::derivative`]): the same
-    /// expressions, so the same bits, with 2 sincos per evaluation (see [`Trig::new`]).
-    pub fn derivative_at(
-        &self,
-        t: &Trig,
-        x: &FjrState,
-        tau: &Vector2<f64>,
-        tau_ext: &Vector2<f64>,
-    ) -> FjrState {
-        self.dynamics().derivative_at(t, x, tau, tau_ext)
+        self.dynamics()
+            .derivative_at(&Trig::new(&x.q), x, tau, tau_ext)
     }
 
     /// The coefficients of Eqs.(1), (2) and (59) that do not depend on the state, computed once
@@ -335,7 +323,7 @@ impl Dynamics {
         Vector2::new(-2.0 * h * dq.x * dq.y - h * dq.y * dq.y, h * dq.x * dq.x)
     }
 
-    /// Eqs.(1)–(2) ([`FjrParams::derivative_at`]): the state derivative for motor torque τ and
+    /// Eqs.(1)–(2) ([`FjrParams::derivative`]): the state derivative for motor torque τ and
     /// external joint torque τ_ext at a state whose sines and cosines are `t`:
     ///
     /// M(q)q̈ = K(θ−q) + τ_ext − C(q,q̇)q̇ − D_q q̇ − g(q),   B θ̈ = τ − D_θ θ̇ − K(θ−q).

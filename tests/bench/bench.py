@@ -1163,11 +1163,7 @@ def render_baseline(report):
 
 def render_ranges(reports):
     """min–max over the runs of the main figures, and of the worst plant per N and per rate."""
-    def get(r, path, key):
-        for p in path:
-            r = (r or {}).get(p)
-        return None if r is None else r.get(key)
-
+    get = _get
     lines = []
     for label, path, key in RANGES:
         vals = [get(r["results"], path, key) for r in reports]

@@ -91,10 +91,9 @@ impl UserTopics {
                         placement.describe()
                     );
                 }
+                // Realtime only (simulated time publishes in the loop, `send`): no /clock here.
                 while let Ok((stamp, s)) = rx.recv() {
-                    let mut o = locked(&shared);
-                    o.publish(stamp, &s);
-                    o.tick(stamp);
+                    locked(&shared).publish(stamp, &s);
                 }
             })?;
         Ok(Self {
