@@ -77,6 +77,7 @@ class Listener:
         self.plant, self.ctrl = [], []  # (stamp ns, values, level, message)
         self.ctrl_at = []  # the plant's scenario time when each controller status came
         self.modes = []
+        self.resubscribed = []  # listen.py's new subscriptions of a silent topic
 
     def poll(self):
         self._buf += self._f.read()
@@ -93,6 +94,8 @@ class Listener:
                 self.modes.append(e["mode"])
             elif e["k"] == "ready":
                 self.ready = True
+            elif e["k"] == "resubscribed":
+                self.resubscribed.append((e["topic"], e["n"], e["had"]))
 
     def t(self):
         """The plant's scenario time in its latest status (-1 before any)."""
@@ -131,12 +134,17 @@ def endurance(launch, tmp_path, duration, lockstep, topics, extra=None, prefix=(
     n_events = int(duration // CYCLE)
     files = (PAPER, events_file(tmp_path, n_events))
     params = {"clock_mode": "lockstep"} if lockstep else {}
-    obs = launch.script("listener", LISTENER, *topics, prefix=prefix)
+    # Both nodes publish /diagnostics: the listener waits for statuses of both (listen.py).
+    obs = launch.script("listener", LISTENER, "--diag-sources", "2", *topics, prefix=prefix)
     w = Listener(obs, [obs])
     w.wait(lambda: w.ready, 30, "the listener")
     plant = launch("plant", name="plant", params_files=files, params=params)
     ctrl = launch("controller", name="controller", params_files=files, params=params)
     w.procs += [plant, ctrl, *(extra or [])]
+    # Fail in a minute, not at the end of the run, if the listener hears neither node's statuses
+    # (even after subscribing anew: listen.py).
+    w.wait(lambda: w.plant and w.ctrl, 60,
+           f"the first /diagnostics status of each node (listener resubscribed: {w.resubscribed})")
     wall0 = time.monotonic()
     # RSS of both nodes once a minute of scenario time: [(scenario s, wall s, {name: kiB})].
     series = []
@@ -204,7 +212,7 @@ def endurance(launch, tmp_path, duration, lockstep, topics, extra=None, prefix=(
     return dict(wall_s=wall, events=n_events, states=states, missed=missed, worst_window=worst_window, stale=stale,
                 trips=trips, degraded=len(degraded), excused=len(out), stalls=stalls,
                 rss_first=rss_first, rss_end=rss_end, rss_series=series, counts=last["counts"], judged=len(judged),
-                last_plant=last_p, last_ctrl=last_c)
+                last_plant=last_p, last_ctrl=last_c, resubscribed=w.resubscribed)
 
 
 def report(name, f):
@@ -220,6 +228,9 @@ def report(name, f):
           + ("; ".join(f"{t:.1f} {st * 1e-9:.1f} {ms:.0f}" for t, st, ms in f["stalls"]) or "none"))
     print("[endurance] RSS kiB per simulated minute (scenario s, wall s, plant, controller): "
           + "; ".join(f"{t:.0f} {wt:.0f} {r['plant']} {r['controller']}" for t, wt, r in f["rss_series"]))
+    # A discovery fault of the listener's Fast DDS readers, not a figure of the run (listen.py).
+    print("[endurance] listener subscriptions made anew (topic, attempt, what it had): "
+          + ("; ".join(f"{t} #{n} {had}" for t, n, had in f["resubscribed"]) or "none"))
     return growth
 
 
