@@ -36,7 +36,7 @@ def answered(out):
 def plant_reproduces(bag, *args):
     """The plant replay of `bag` reproduces every recorded q to 1e-12."""
     p = replay(bag, "--node", "plant", "--tolerance", "1e-12", *args)
-    assert p.returncode == 0
+    assert p.returncode == 0, p.stdout + p.stderr
     states = int(re.search(r"(\d+) recorded states replayed from the first", p.stdout).group(1))
     assert states > 0, states
     max_dq = [float(x) for x in re.findall(r"^  [12]      (\S+)", p.stdout, re.M)]
@@ -95,7 +95,7 @@ def test_replay_lockstep_bag_bit_for_bit_plant_and_what_if(launch, ros, ros_env,
 
     # Through the controller: every recorded command again, bit for bit, and the same transitions.
     p = replay(bag)
-    assert p.returncode == 0
+    assert p.returncode == 0, p.stdout + p.stderr
     n = answered(p.stdout)
     compared = identical(p.stdout)
     # Every answer in the bag compared (the first few may lack their recorded command: fed only).
@@ -113,7 +113,7 @@ def test_replay_lockstep_bag_bit_for_bit_plant_and_what_if(launch, ros, ros_env,
     # What would other gains have commanded on this run? Open loop; every period changes.
     csv = tmp_path / "what_if.csv"
     p = replay(bag, "-p", "controller:gains.k_p:=[12.0,12.0]", "--csv", csv)
-    assert p.returncode == 4
+    assert p.returncode == 4, p.stdout + p.stderr
     assert "open-loop what-if" in p.stdout
     m = re.search(r"(\d+) of (\d+) periods differ, (\d+) beyond the tolerance", p.stdout)
     assert m and int(m.group(1)) >= 0.9 * int(m.group(2)), p.stdout
@@ -144,7 +144,7 @@ def test_replay_realtime_bag_of_fjr_record(launch, ros, ros_env, tmp_path):
     stop_recorder(rec)
 
     p = replay(bag)
-    assert p.returncode == 0
+    assert p.returncode == 0, p.stdout + p.stderr
     n = answered(p.stdout)
     compared = identical(p.stdout)
     # Every answer in the bag compared (the first few may lack their recorded command: fed only).
@@ -180,7 +180,7 @@ def test_replay_rosbags_bag_of_an_rclpy_recorder_in_a_namespace(launch, ros, tmp
     assert rec.wait(10) == 0, rec.stderr()
 
     p = replay(bag, "--namespace", ns)
-    assert p.returncode == 0
+    assert p.returncode == 0, p.stdout + p.stderr
     assert f"states matched by stamp from {ns}/joint_states + {ns}/motor_states + {ns}/fjr/wrench" in p.stdout
     n = answered(p.stdout)
     compared = identical(p.stdout)
@@ -194,6 +194,6 @@ def test_replay_rosbags_bag_of_an_rclpy_recorder_in_a_namespace(launch, ros, tmp
     assert p.returncode in (0, 4) and "recorded states replayed from the first" in p.stdout
     # Outside its namespace the bag has none of the topics: refused, naming them.
     p = replay(bag)
-    assert p.returncode == 2
+    assert p.returncode == 2, p.stdout + p.stderr
     assert ("no plant states and no messages on /fjr/torque_cmd: replay needs /dynamic_joint_states "
             "(or /joint_states + /motor_states + /fjr/wrench) and /fjr/torque_cmd") in p.stderr
