@@ -1,12 +1,14 @@
 //! The control hot path allocates nothing in steady state, in both nodes, counted by a global
-//! allocator that counts every allocation of this test binary:
+//! allocator that counts every allocation of the thread that runs it (not the process's: libtest's
+//! main thread, still reporting the test it has just started, allocated 4 times inside the
+//! measured window of one run under load):
 //! - the controller: a state in, the answer out, whole (`ControllerLogic::measurement`, what
 //!   `dynamic_joint_states` gives) and as three parts (`ControllerLogic::input`), the unified law
 //!   Eqs.(6)–(25) with its observer and adaptation, through a force event;
 //! - the plant: a command in, one control period integrated (RK4 substeps, force schedule, joint
 //!   limits, watchdog), and its latency accounted (`AnswerTracker`, the fixed histograms).
 //!
-//! The count is process-wide, so both run in one test, one after the other. The wire side
+//! Both run in one test, one after the other. The wire side
 //! (message structs with `Vec`/`String` fields, RustDDS serialization) is not covered: it still
 //! allocates per sample.
 
@@ -18,22 +20,36 @@ use fjr_core::params::{ParamSet, ParamValue};
 use fjr_plant_node::latency::AnswerTracker;
 use fjr_plant_node::logic::PlantLogic;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    // const-initialised and without a destructor: reading it never allocates
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count() {
+    // try_with: a thread being torn down has no counter left, and is not the test's
+    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+}
+
+/// Allocations made so far by the calling thread.
+fn allocations() -> u64 {
+    ALLOCATIONS.with(Cell::get)
+}
 
 // SAFETY: delegates to the system allocator; only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         System.alloc(l)
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         System.dealloc(p, l)
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         System.realloc(p, l, n)
     }
 }
@@ -86,11 +102,11 @@ fn answering_a_state_allocates_nothing_in_steady_state(whole: bool) {
     for k in 0..1000 {
         period(k, &mut logic); // warm-up: first answers, mode changes
     }
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     for k in 1000..5000 {
         period(k, &mut logic); // through a force event (compliance and back)
     }
-    let allocated = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let allocated = allocations() - before;
     assert_eq!(
         allocated, 0,
         "allocations in 4000 answered states (whole: {whole})"
@@ -125,10 +141,10 @@ fn a_control_period_allocates_nothing_in_steady_state() {
     for k in 0..1000 {
         period(k, &mut logic, &mut answers);
     }
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     for k in 1000..5000 {
         period(k, &mut logic, &mut answers);
     }
-    let allocated = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let allocated = allocations() - before;
     assert_eq!(allocated, 0, "allocations in 4000 control periods");
 }
