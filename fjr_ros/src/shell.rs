@@ -59,7 +59,8 @@ impl NodeDecl {
 pub struct NodeShell {
     serving: Option<ServingHandle>,
     param_server: Option<ParamServer>,
-    diagnostics: ResilientPublisher<DiagnosticArray>,
+    /// Created by the first status, not with the node (see [`NodeShell::publish_diagnostics`]).
+    diagnostics: Option<ResilientPublisher<DiagnosticArray>>,
     node: Node,
     id: NodeIdentity,
     log: NodeLog,
@@ -69,7 +70,8 @@ pub struct NodeShell {
 
 impl NodeShell {
     /// Creates the DDS node `id` on `ctx` with the parameter services of `decl` holding `params`
-    /// (served from [`NodeShell::start`] on) and the `/diagnostics` publisher.
+    /// (served from [`NodeShell::start`] on); the `/diagnostics` publisher comes with the first
+    /// status.
     pub fn new(
         ctx: &Context,
         decl: &NodeDecl,
@@ -81,12 +83,11 @@ impl NodeShell {
         let mut node = ctx
             .new_node(id.node_name()?, param_server::node_options())
             .with_context(|| format!("creating the node {}", log.name()))?;
-        let diagnostics = catalogue::DIAGNOSTICS.resilient_publisher(&mut node, &id)?;
         let param_server = Some(ParamServer::new(&mut node, store)?);
         Ok(Self {
             serving: None,
             param_server,
-            diagnostics,
+            diagnostics: None,
             node,
             id,
             log,
@@ -174,7 +175,21 @@ impl NodeShell {
 
     /// Publishes one `/diagnostics` status, stamped with `sim_time` when the node runs on
     /// simulated time (as every topic it publishes), else with the wall clock.
+    ///
+    /// The first status creates the writer: a writer created with the node, in the first
+    /// milliseconds of its participant, was sometimes never known to a Fast DDS participant that
+    /// was there before the node, while every later writer was (README, Known limits).
     pub fn publish_diagnostics(&mut self, sim_time: Option<Time>, status: DiagnosticStatus) {
+        if self.diagnostics.is_none() {
+            match catalogue::DIAGNOSTICS.resilient_publisher(&mut self.node, &self.id) {
+                Ok(p) => self.diagnostics = Some(p),
+                Err(e) => {
+                    // the next status tries again
+                    log::error!("/diagnostics: creating the writer failed: {e}");
+                    return;
+                }
+            }
+        }
         let msg = DiagnosticArray {
             header: Header {
                 stamp: sim_time.unwrap_or_else(Time::now),
@@ -182,7 +197,9 @@ impl NodeShell {
             },
             status: vec![status],
         };
-        self.diagnostics.publish(msg);
+        if let Some(d) = self.diagnostics.as_mut() {
+            d.publish(msg);
+        }
     }
 
     /// Stops the parameter services and waits until their endpoints are gone. Then drop the node

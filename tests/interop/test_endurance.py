@@ -77,7 +77,6 @@ class Listener:
         self.plant, self.ctrl = [], []  # (stamp ns, values, level, message)
         self.ctrl_at = []  # the plant's scenario time when each controller status came
         self.modes = []
-        self.resubscribed = []  # listen.py's new subscriptions of a silent topic
 
     def poll(self):
         self._buf += self._f.read()
@@ -94,8 +93,6 @@ class Listener:
                 self.modes.append(e["mode"])
             elif e["k"] == "ready":
                 self.ready = True
-            elif e["k"] == "resubscribed":
-                self.resubscribed.append((e["topic"], e["n"], e["had"]))
 
     def t(self):
         """The plant's scenario time in its latest status (-1 before any)."""
@@ -134,17 +131,23 @@ def endurance(launch, tmp_path, duration, lockstep, topics, extra=None, prefix=(
     n_events = int(duration // CYCLE)
     files = (PAPER, events_file(tmp_path, n_events))
     params = {"clock_mode": "lockstep"} if lockstep else {}
-    # Both nodes publish /diagnostics: the listener waits for statuses of both (listen.py).
-    obs = launch.script("listener", LISTENER, "--diag-sources", "2", *topics, prefix=prefix)
-    w = Listener(obs, [obs])
-    w.wait(lambda: w.ready, 30, "the listener")
+    # In realtime the listener joins the running nodes, as a user's tools do; the first event is 7 s
+    # away. A Fast DDS reader started before the nodes sometimes never heard one of their writers
+    # (README, Known limits: 3 of 73 such starts under load, 0 of 136 with the listener after the
+    # nodes). In lockstep, 7 s of scenario time pass in under a second: the listener comes first.
+    def start_listener():
+        obs = launch.script("listener", LISTENER, *topics, prefix=prefix)
+        w = Listener(obs, [obs])
+        w.wait(lambda: w.ready, 30, "the listener")
+        return w
+
+    w = start_listener() if lockstep else None
     plant = launch("plant", name="plant", params_files=files, params=params)
     ctrl = launch("controller", name="controller", params_files=files, params=params)
+    w = w or start_listener()
     w.procs += [plant, ctrl, *(extra or [])]
-    # Fail in a minute, not at the end of the run, if the listener hears neither node's statuses
-    # (even after subscribing anew: listen.py).
-    w.wait(lambda: w.plant and w.ctrl, 60,
-           f"the first /diagnostics status of each node (listener resubscribed: {w.resubscribed})")
+    # Fail in a minute, not at the end of the run, if the listener hears neither node's statuses.
+    w.wait(lambda: w.plant and w.ctrl, 60, "the first /diagnostics status of each node")
     wall0 = time.monotonic()
     # RSS of both nodes once a minute of scenario time: [(scenario s, wall s, {name: kiB})].
     series = []
@@ -212,7 +215,7 @@ def endurance(launch, tmp_path, duration, lockstep, topics, extra=None, prefix=(
     return dict(wall_s=wall, events=n_events, states=states, missed=missed, worst_window=worst_window, stale=stale,
                 trips=trips, degraded=len(degraded), excused=len(out), stalls=stalls,
                 rss_first=rss_first, rss_end=rss_end, rss_series=series, counts=last["counts"], judged=len(judged),
-                last_plant=last_p, last_ctrl=last_c, resubscribed=w.resubscribed)
+                last_plant=last_p, last_ctrl=last_c)
 
 
 def report(name, f):
@@ -228,9 +231,6 @@ def report(name, f):
           + ("; ".join(f"{t:.1f} {st * 1e-9:.1f} {ms:.0f}" for t, st, ms in f["stalls"]) or "none"))
     print("[endurance] RSS kiB per simulated minute (scenario s, wall s, plant, controller): "
           + "; ".join(f"{t:.0f} {wt:.0f} {r['plant']} {r['controller']}" for t, wt, r in f["rss_series"]))
-    # A discovery fault of the listener's Fast DDS readers, not a figure of the run (listen.py).
-    print("[endurance] listener subscriptions made anew (topic, attempt, what it had): "
-          + ("; ".join(f"{t} #{n} {had}" for t, n, had in f["resubscribed"]) or "none"))
     return growth
 
 
