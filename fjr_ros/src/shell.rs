@@ -176,9 +176,10 @@ impl NodeShell {
     /// Publishes one `/diagnostics` status, stamped with `sim_time` when the node runs on
     /// simulated time (as every topic it publishes), else with the wall clock.
     ///
-    /// The first status creates the writer: a writer created with the node, in the first
-    /// milliseconds of its participant, was sometimes never known to a Fast DDS participant that
-    /// was there before the node, while every later writer was (README, Known limits).
+    /// The first status creates the writer. Created with the node, it was sometimes never known to
+    /// a Fast DDS participant that was there before the node: 3 of 73 such starts under load lost
+    /// the node's statuses, against 0 of 143 with the writer created here (README, Known limits).
+    /// Creating it costs the loop that one period, once.
     pub fn publish_diagnostics(&mut self, sim_time: Option<Time>, status: DiagnosticStatus) {
         if self.diagnostics.is_none() {
             match catalogue::DIAGNOSTICS.resilient_publisher(&mut self.node, &self.id) {
