@@ -179,7 +179,7 @@ impl NodeShell {
     /// The first status creates the writer. Created with the node, it was sometimes never known to
     /// a Fast DDS participant that was there before the node: 3 of 73 such starts under load lost
     /// the node's statuses, against 0 of 143 with the writer created here (README, Known limits).
-    /// Creating it costs the loop that one period, once.
+    /// The loop pays for creating it once, in the period of that first status.
     pub fn publish_diagnostics(&mut self, sim_time: Option<Time>, status: DiagnosticStatus) {
         if self.diagnostics.is_none() {
             match catalogue::DIAGNOSTICS.resilient_publisher(&mut self.node, &self.id) {
