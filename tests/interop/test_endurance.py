@@ -141,10 +141,12 @@ def endurance(launch, tmp_path, duration, lockstep, topics, extra=None, prefix=(
         w.wait(lambda: w.ready, 30, "the listener")
         return w
 
-    w = start_listener() if lockstep else None
+    if lockstep:
+        w = start_listener()
     plant = launch("plant", name="plant", params_files=files, params=params)
     ctrl = launch("controller", name="controller", params_files=files, params=params)
-    w = w or start_listener()
+    if not lockstep:
+        w = start_listener()
     w.procs += [plant, ctrl, *(extra or [])]
     # Fail in a minute, not at the end of the run, if the listener hears neither node's statuses.
     w.wait(lambda: w.plant and w.ctrl, 60, "the first /diagnostics status of each node")

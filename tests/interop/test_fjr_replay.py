@@ -29,6 +29,12 @@ def replay(*args):
     return p
 
 
+def exits(p, code):
+    """`fjr replay` exited with `code`; the assertion carries its output (a CI report may show only
+    the failing line, not the captured stdout)."""
+    assert p.returncode == code, p.stdout + p.stderr
+
+
 def answered(out):
     return int(re.search(r"(\d+) answered states replayed", out).group(1))
 
@@ -36,7 +42,7 @@ def answered(out):
 def plant_reproduces(bag, *args):
     """The plant replay of `bag` reproduces every recorded q to 1e-12."""
     p = replay(bag, "--node", "plant", "--tolerance", "1e-12", *args)
-    assert p.returncode == 0, p.stdout + p.stderr
+    exits(p, 0)
     states = int(re.search(r"(\d+) recorded states replayed from the first", p.stdout).group(1))
     assert states > 0, states
     max_dq = [float(x) for x in re.findall(r"^  [12]      (\S+)", p.stdout, re.M)]
@@ -95,7 +101,7 @@ def test_replay_lockstep_bag_bit_for_bit_plant_and_what_if(launch, ros, ros_env,
 
     # Through the controller: every recorded command again, bit for bit, and the same transitions.
     p = replay(bag)
-    assert p.returncode == 0, p.stdout + p.stderr
+    exits(p, 0)
     n = answered(p.stdout)
     compared = identical(p.stdout)
     # Every answer in the bag compared (the first few may lack their recorded command: fed only).
@@ -113,7 +119,7 @@ def test_replay_lockstep_bag_bit_for_bit_plant_and_what_if(launch, ros, ros_env,
     # What would other gains have commanded on this run? Open loop; every period changes.
     csv = tmp_path / "what_if.csv"
     p = replay(bag, "-p", "controller:gains.k_p:=[12.0,12.0]", "--csv", csv)
-    assert p.returncode == 4, p.stdout + p.stderr
+    exits(p, 4)
     assert "open-loop what-if" in p.stdout
     m = re.search(r"(\d+) of (\d+) periods differ, (\d+) beyond the tolerance", p.stdout)
     assert m and int(m.group(1)) >= 0.9 * int(m.group(2)), p.stdout
@@ -144,7 +150,7 @@ def test_replay_realtime_bag_of_fjr_record(launch, ros, ros_env, tmp_path):
     stop_recorder(rec)
 
     p = replay(bag)
-    assert p.returncode == 0, p.stdout + p.stderr
+    exits(p, 0)
     n = answered(p.stdout)
     compared = identical(p.stdout)
     # Every answer in the bag compared (the first few may lack their recorded command: fed only).
@@ -180,7 +186,7 @@ def test_replay_rosbags_bag_of_an_rclpy_recorder_in_a_namespace(launch, ros, tmp
     assert rec.wait(10) == 0, rec.stderr()
 
     p = replay(bag, "--namespace", ns)
-    assert p.returncode == 0, p.stdout + p.stderr
+    exits(p, 0)
     assert f"states matched by stamp from {ns}/joint_states + {ns}/motor_states + {ns}/fjr/wrench" in p.stdout
     n = answered(p.stdout)
     compared = identical(p.stdout)
@@ -194,6 +200,6 @@ def test_replay_rosbags_bag_of_an_rclpy_recorder_in_a_namespace(launch, ros, tmp
     assert p.returncode in (0, 4) and "recorded states replayed from the first" in p.stdout
     # Outside its namespace the bag has none of the topics: refused, naming them.
     p = replay(bag)
-    assert p.returncode == 2, p.stdout + p.stderr
+    exits(p, 2)
     assert ("no plant states and no messages on /fjr/torque_cmd: replay needs /dynamic_joint_states "
             "(or /joint_states + /motor_states + /fjr/wrench) and /fjr/torque_cmd") in p.stderr
