@@ -505,16 +505,26 @@ def test_publishers_of_another_type_on_the_input_topics_are_reported(launch, net
            and "1 publishers of another type" in w.ctrl[-1][4], 10,
            "the controller's /diagnostics warning of the wrong-type publisher on /dynamic_joint_states")
     # The intruder's start (a Python process loading rclpy on this 2-core machine) can starve the
-    # loop for ~0.1 s and push the arm out of the band: that is load, not its samples. Judge the arm
-    # over a second of its publishing once it is back at q_d.
+    # loop for ~0.1 s and push the arm out of the band: that is load, not its samples. So the proof
+    # is not the arm's error but the torques: over a second of the intruder's publishing, once the
+    # arm is back at q_d, every torque the plant applied (motor_states effort) is one the controller
+    # commanded, bit for bit. The window is judged once the samples 0.2 s past it have arrived.
     wait_settled(w, "the arm at q_d with the wrong-type publishers running")
     since = time.time()
-    w.wait(lambda: time.time() >= since + 1.0, 5, "a second of wrong-type samples")
+    w.wait(lambda: w.applied and w.applied[-1][0] * 1e-9 >= since + 1.2 and w.tau[-1][0] * 1e-9 >= since + 1.2,
+           5, "a second of wrong-type samples")
     assert plant.alive() and ctrl.alive()
-    assert max_err(w, since, since + 1.0) <= min(BAND), "nothing of theirs reaches the plant"
+    commanded = {(a, b) for s, a, b, _ in w.tau if since - 0.2 <= s * 1e-9 <= since + 1.2}
+    applied = [(s, a, b) for s, a, b in w.applied if since <= s * 1e-9 <= since + 1.0]
+    assert len(applied) > 800, f"{len(applied)} motor_states samples in a second"
+    foreign = [x for x in applied if (x[1], x[2]) not in commanded]
+    assert not foreign, f"{len(foreign)} of {len(applied)} applied torques the controller never sent: {foreign[:3]}"
+    # The arm's error is load's (reported), and a sample of theirs would throw it far past this.
+    bound = max_err(w, since, since + 1.0)
+    assert bound < 0.05
     assert w.plant_last("rejected_torque_commands") == "0" and w.plant_last("rejected_wrenches") == "0"
     assert int(w.plant_last("watchdog_trips")) == 0
     intruder.stop()
     w.wait(lambda: w.plant_last("other_type_publishers") == "0" and w.ctrl[-1][2]["other_type_publishers"] == "0",
            30, "the counts back to 0 once they are gone")
-    report("wrong-type publishers", reported_after_s=logged - t0)
+    report("wrong-type publishers", reported_after_s=logged - t0, max_err_rad=bound)
