@@ -286,6 +286,26 @@ class Ros:
                 pytest.fail(f"timed out after {timeout} s waiting for {describe()}", pytrace=False)
             self.executor.spin_once(timeout_sec=0.01)
 
+    def let_writers_repair(self, nodes=("/fjr_plant_node", "/fjr_controller_node"), procs=()):
+        """Returns once each of `nodes` (hardware ids) has published two more `/diagnostics` statuses
+        (1 s apart on the wall clock): with the nodes alive that long, any reliable sample a reader
+        (a recorder) lost on the loopback before this call has been sent again, since a writer
+        resends only when its next heartbeat (RustDDS: every 1 s) shows the gap. Call it before
+        stopping a node whose samples a test compares; a node stopped right after a sample can take
+        it away (CI lost a controller status that way, the controller stopped 0.1 s after it)."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        later = {}
+
+        def count(m):
+            for st in m.status:
+                later[st.hardware_id] = later.get(st.hardware_id, 0) + 1
+        sub = self.node.create_subscription(DiagnosticArray, "/diagnostics", count, 10)
+        try:
+            self.wait_for(lambda: all(later.get(n, 0) >= 2 for n in nodes), 30,
+                          lambda: f"two more statuses of {', '.join(nodes)} (got {later})", procs)
+        finally:
+            self.node.destroy_subscription(sub)
+
     def spin_until_future(self, future, timeout, what="service call"):
         self.wait_for(future.done, timeout, what)
         return future.result()

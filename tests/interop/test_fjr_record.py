@@ -200,20 +200,10 @@ def test_fjr_record_compliance_scenario_lockstep(launch, ros, ros_env, tmp_path)
     ros.spin_for(1.0)
     ctrl = launch("controller", params=lock)
     ros.wait_for(lambda: sim["t"] >= STOP_AT, 120, f"{STOP_AT} s of sim time", procs=[rec, plant, ctrl])
-    # Stop collecting on the rclpy side while every writer lives, and keep them alive until each node
-    # has published two more statuses (1 s apart, on the wall clock): a reliable sample the recorder
-    # lost on the loopback is sent again only when its writer's next heartbeat (RustDDS: every 1 s)
-    # shows the gap, so a node stopped right after a sample can take it away. CI lost a controller
-    # status that way once, when the controller was stopped 0.1 s after it.
+    # Stop collecting on the rclpy side while every writer lives, and let the writers repair what
+    # the recorder lost before the controller goes (the run goes on meanwhile).
     collecting["on"] = False
-    later = {}
-
-    def count_later(data):
-        for st in deserialize_message(bytes(data), DiagnosticArray).status:
-            later[st.hardware_id] = later.get(st.hardware_id, 0) + 1
-    n.create_subscription(DiagnosticArray, "/diagnostics", count_later, QoSProfile(depth=10), raw=True)
-    ros.wait_for(lambda: later.get("/fjr_plant_node", 0) >= 2 and later.get("/fjr_controller_node", 0) >= 2, 30,
-                 "two more statuses of each node", procs=[rec, plant, ctrl])
+    ros.let_writers_repair(procs=[rec, plant, ctrl])
     assert ctrl.stop() == 0
     rec.popen.send_signal(signal.SIGINT)  # Ctrl-C: the recorder closes the bag and exits 0
     assert rec.wait(30) == 0, rec.stderr()

@@ -95,6 +95,7 @@ def test_replay_lockstep_bag_bit_for_bit_plant_and_what_if(launch, ros, ros_env,
     ctrl = launch("controller", params=lock)
     ros.wait_for(lambda: sim["t"] >= 9.0, 120, "9 s of sim time (the push and the way back)",
                  procs=[rec, plant, ctrl])
+    ros.let_writers_repair(procs=[rec, plant, ctrl])
     assert ctrl.stop() == 0
     ros.spin_for(1.0)
     stop_recorder(rec)
@@ -145,6 +146,7 @@ def test_replay_realtime_bag_of_fjr_record(launch, ros, ros_env, tmp_path):
     plant = launch("plant")
     ros.wait_for(lambda: modes_seen(modes, "vibration_suppression", "compliance", "vibration_suppression"), 60,
                  "the push and the way back", procs=[rec, plant, ctrl])
+    ros.let_writers_repair(procs=[rec, plant, ctrl])
     assert plant.stop() == 0
     ros.spin_for(1.0)
     stop_recorder(rec)
