@@ -16,7 +16,8 @@
 //!
 //! `pong`: echoes every ping until it receives one named `QUIT`. `ping`: waits until the pong
 //! answers (discovery), then sends `--count` pings one at a time (the next only after the answer
-//! or its 1 s timeout), paced on absolute deadlines at `--rate` Hz, and prints the round-trip
+//! or its 1 s timeout), paced on absolute deadlines at `--rate` Hz (`--rate 0`: back to back, the
+//! next at once, as a lockstep run does), and prints the round-trip
 //! time from `publish` to taking the echo, as a human line and a `json: {...}` line like
 //! `udp_floor`'s. `ROS_DOMAIN_ID` selects the domain.
 
@@ -31,7 +32,7 @@ use fjr_ros::ros_args::RosArgs;
 use fjr_ros::topics::{publisher_abs, subscription_abs};
 use fjr_ros::wait::ReadyWait;
 use ros2_client::{Context, Node, NodeOptions, Publisher, Subscription};
-use round_trips::RoundTrips;
+use round_trips::{cpu_json, process_cpu_seconds, RoundTrips};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -75,8 +76,8 @@ fn parse() -> Result<Args, String> {
             _ => return Err(format!("unknown argument {flag}")),
         }
     }
-    if !(a.rate > 0.0 && a.rate.is_finite()) {
-        return Err("--rate must be > 0".into());
+    if !(a.rate >= 0.0 && a.rate.is_finite()) {
+        return Err("--rate must be >= 0 (0: back to back)".into());
     }
     a.realtime = Realtime::new(priority, cpu);
     Ok(a)
@@ -134,18 +135,30 @@ fn pong(a: &Args) -> anyhow::Result<()> {
     wait.register(&mut e.rx, 0)?;
     eprintln!("dds_floor pong: echoing /dds_floor/ping");
     let mut quit = false;
+    // The CPU both sides report is taken over the pinging, not discovery: from the first real ping.
+    let mut window: Option<(Instant, Option<f64>)> = None;
     while !quit {
-        wait.until(Instant::now() + Duration::from_secs(3600), |_| {
+        wait.until_done(Instant::now() + Duration::from_secs(3600), |_| {
             while let Ok(Some((m, _))) = e.rx.take() {
                 if m.name.first().map(String::as_str) == Some("QUIT") {
                     quit = true;
+                } else if window.is_none() && m.header.stamp != Time::from_nanos(u64::MAX) {
+                    window = Some((Instant::now(), process_cpu_seconds()));
                 }
                 let _ = e.tx.publish(m);
             }
+            quit
         })?;
     }
     wait.release(&mut e.rx);
     eprintln!("dds_floor pong: quit");
+    if let Some((t0, cpu0)) = window {
+        println!(
+            "json: {{\"wall_s\": {:.3}, {}}}",
+            t0.elapsed().as_secs_f64(),
+            cpu_json(cpu0)
+        );
+    }
     Ok(())
 }
 
@@ -172,20 +185,22 @@ fn ping(a: &Args) -> anyhow::Result<()> {
             }
         })?;
     }
-    let period = Duration::from_secs_f64(1.0 / a.rate);
+    // Back to back (rate 0): no pacing, and nothing counts as missed.
+    let period = (a.rate > 0.0).then(|| Duration::from_secs_f64(1.0 / a.rate));
     let mut rtts = Vec::with_capacity(a.count);
     let mut lost = 0usize;
     // Answered after the next deadline, or lost: what the plant counts as a missed period.
     let mut missed = 0usize;
     let start = Instant::now();
-    let mut next = Instant::now() + period;
+    let cpu0 = process_cpu_seconds();
+    let mut next = period.map(|p| Instant::now() + p);
     for seq in 0..(a.warmup + a.count) as u64 {
-        if let Some(left) = next.checked_duration_since(Instant::now()) {
+        if let Some(left) = next.and_then(|n| n.checked_duration_since(Instant::now())) {
             wait.until(Instant::now() + left, |_| {
                 while let Ok(Some(_)) = e.rx.take() {}
             })?;
         }
-        next += period;
+        next = next.zip(period).map(|(n, p)| n + p);
         let msg = ping_msg(seq);
         let t0 = Instant::now();
         let _ = e.tx.publish(msg);
@@ -203,12 +218,13 @@ fn ping(a: &Args) -> anyhow::Result<()> {
                 Some(d) => rtts.push(d.as_secs_f64() * 1e6),
                 None => lost += 1,
             }
-            if got.map_or(true, |d| t0 + d > next) {
+            if got.map_or(true, |d| next.is_some_and(|n| t0 + d > n)) {
                 missed += 1;
             }
         }
     }
     let wall = start.elapsed().as_secs_f64();
+    let cpu = cpu_json(cpu0);
     if a.quit {
         let mut q = ping_msg(0);
         q.name = vec!["QUIT".into()];
@@ -217,7 +233,7 @@ fn ping(a: &Args) -> anyhow::Result<()> {
         std::thread::sleep(Duration::from_millis(200));
     }
     wait.release(&mut e.rx);
-    let r = RoundTrips::of(rtts, lost, Some(missed));
+    let r = RoundTrips::of(rtts, lost, period.map(|_| missed));
     println!(
         "dds_floor: {} round trips ({} Hz, {} warm-up pings not counted, {lost} lost; {}) in {wall:.2} s: {}",
         r.count,
@@ -228,7 +244,7 @@ fn ping(a: &Args) -> anyhow::Result<()> {
     );
     println!(
         "json: {{\"count\": {}, \"lost\": {lost}, \"rate_hz\": {}, \"warmup\": {}, \"priority\": {}, \
-         \"cpu\": {}, \"wall_s\": {wall:.3}, {}}}",
+         \"cpu\": {}, \"wall_s\": {wall:.3}, {cpu}, {}}}",
         r.count,
         a.rate,
         a.warmup,

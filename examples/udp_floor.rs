@@ -18,7 +18,7 @@
 #[path = "common/round_trips.rs"]
 mod round_trips;
 
-use round_trips::RoundTrips;
+use round_trips::{cpu_json, process_cpu_seconds, RoundTrips};
 use std::net::UdpSocket;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -102,6 +102,7 @@ fn client(a: &Args) -> std::io::Result<()> {
     // Answered after the next deadline, or lost: what the plant counts as a missed period.
     let mut missed = 0usize;
     let start = Instant::now();
+    let cpu0 = process_cpu_seconds();
     let mut next = Instant::now();
     let total = a.warmup + a.count;
     for seq in 0..total as u64 {
@@ -143,6 +144,7 @@ fn client(a: &Args) -> std::io::Result<()> {
         }
     }
     let wall = start.elapsed().as_secs_f64();
+    let cpu = cpu_json(cpu0);
     if a.quit {
         sock.send(b"QUIT")?;
     }
@@ -161,7 +163,7 @@ fn client(a: &Args) -> std::io::Result<()> {
     );
     println!(
         "json: {{\"count\": {}, \"lost\": {lost}, \"size_bytes\": {}, \"rate_hz\": {}, \"warmup\": {}, \
-         \"wall_s\": {wall:.3}, {}}}",
+         \"wall_s\": {wall:.3}, {cpu}, {}}}",
         r.count,
         a.size,
         a.rate,

@@ -81,3 +81,23 @@ impl RoundTrips {
         )
     }
 }
+
+/// CPU time \[s\] this process's threads have used so far (the first field of each
+/// `/proc/self/task/*/schedstat`: nanoseconds on a CPU), or None where Linux does not say.
+/// Threads that have already exited are not counted: call it while every thread of interest lives.
+pub fn process_cpu_seconds() -> Option<f64> {
+    let mut ns = 0u64;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
+        ns += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(ns as f64 * 1e-9)
+}
+
+/// `"cpu_s": …` over a window that started at `cpu0` \[s\] (null when unknown).
+pub fn cpu_json(cpu0: Option<f64>) -> String {
+    match (cpu0, process_cpu_seconds()) {
+        (Some(a), Some(b)) => format!("\"cpu_s\": {:.4}", b - a),
+        _ => "\"cpu_s\": null".into(),
+    }
+}

@@ -274,6 +274,16 @@ def cpu_seconds(proc):
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def floor_cpu(client, servers):
+    """Cores a floor's two processes used while it pinged: the client's own CPU over its timed
+    window (`cpu_s` over `wall_s` in its JSON), plus each (cpu after, cpu before, seconds) of the
+    echoing side. {"all": None} when a figure is missing."""
+    parts = [(client.get("cpu_s"), 0.0, client.get("wall_s"))] + list(servers)
+    if any(a is None or b is None or not s for a, b, s in parts):
+        return {"all": None}
+    return {"all": sum((a - b) / s for a, b, s in parts)}
+
+
 def cpu_cores(procs, before, seconds):
     """CPU used over `seconds` of wall time, in cores (1.0 = one CPU busy all the time)."""
     used = [cpu_seconds(p) for p in procs]
@@ -641,32 +651,42 @@ class Bench:
                 timeout = (count / rate if rate > 0 else count * 0.01) + 60
                 argv = self.scheduled([UDP_FLOOR, "client", "--server", addr, "--size", size, "--count", count,
                                        "--rate", rate])
+                before, t0 = cpu_seconds(server), time.monotonic()
                 res[name], _ = run_example(f"udp_floor client ({name})", argv, d / f"client_{name}.stdout",
                                            timeout)
+                res[name]["cpu_cores"] = floor_cpu(res[name], [(cpu_seconds(server), before, time.monotonic() - t0)])
             subprocess.run([str(UDP_FLOOR), "client", "--server", addr, "--count", "0", "--warmup", "0", "--quit"],
                            capture_output=True, timeout=10)
         finally:
             server.stop(5)
         res.update({k: res["paced"][k] for k in ("median_us", "p99_us", "p999_us", "max_us")})
-        res["dds"] = self.dds_floor(d)
+        res["dds"] = self.dds_floor(d, self.args.floor_rate)
+        # Back to back: what a lockstep step costs at least (one sample each way, nothing else).
+        res["dds_back_to_back"] = self.dds_floor(d, 0.0)
         return res
 
-    def dds_floor(self, d):
-        """The DDS floor: examples/dds_floor, pong and ping processes, same scheduling as the nodes."""
+    def dds_floor(self, d, rate):
+        """The DDS floor: examples/dds_floor, pong and ping processes, same scheduling as the nodes,
+        paced at `rate` Hz (0: back to back)."""
         domain = self.next_domain()
         env = self.env(domain)
         rt = ["--priority", self.args.realtime_priority, "--cpu", self.args.cpu]
-        pong = Proc("dds_pong", [DDS_FLOOR, "pong", *rt], env, d)
+        name = "paced" if rate > 0 else "back_to_back"
+        pong = Proc(f"dds_pong_{name}", [DDS_FLOOR, "pong", *rt], env, d)
         try:
             wait_for_log([pong], "echoing", 10, "the DDS echo")
             count = self.args.dds_floor_count
-            argv = [DDS_FLOOR, "ping", "--count", count, "--rate", self.args.floor_rate, "--quit", *rt]
-            r, cp = run_example("dds_floor ping", argv, d / "dds_ping.stdout", count / self.args.floor_rate + 90,
-                                env=env)
+            argv = [DDS_FLOOR, "ping", "--count", count, "--rate", rate, "--quit", *rt]
+            r, cp = run_example("dds_floor ping", argv, d / f"dds_ping_{name}.stdout",
+                                count / (rate or 5000.0) + 90, env=env)
             r["realtime_applied"] = "normal scheduling" not in cp.stderr + pong.stderr()
-            return r
         finally:
             pong.stop(5)
+        # The pong prints its CPU over the pinging when the ping's QUIT reaches it.
+        line = next((l for l in pong.stdout().splitlines() if l.startswith("json: ")), None)
+        theirs = json.loads(line[len("json: "):]) if line else {}
+        r["cpu_cores"] = floor_cpu(r, [(theirs.get("cpu_s"), 0.0, theirs.get("wall_s"))])
+        return r
 
     def scheduled(self, argv):
         """argv under the bench's CPU and SCHED_FIFO priority (taskset, chrt), for processes that
@@ -830,7 +850,7 @@ class Bench:
         return {
             "pair": a.duration + start,
             "rclpy": a.duration + start,
-            "floor": (2 * a.floor_count + a.dds_floor_count) / max(a.floor_rate, 1) + 90,
+            "floor": (2 * a.floor_count + a.dds_floor_count) / max(a.floor_rate, 1) + a.dds_floor_count / 2000 + 120,
             "lockstep": 2 * (60 + 5 * a.lockstep_sim) + a.discovery_timeout,
             "scale": sum(a.scale_duration + start + 5 * n for n in a.scale_n),
             "rate": len(a.rates) * (a.rate_duration + start),
@@ -998,13 +1018,19 @@ def render(report):
                 r["floor"] = True
                 r["lost"] = f[key]["lost"]
                 row(name, r, f"{f[key]['count']}")
-            if f.get("dds"):
-                r = dict(f["dds"])
-                r["floor"] = True
-                row(f"3 DDS floor (RustDDS), paced {o['floor_rate']:g} Hz", r, f"{r['count']}")
+            for key, name in (("dds", f"3 DDS floor (RustDDS), paced {o['floor_rate']:g} Hz"),
+                              ("dds_back_to_back", "3 DDS floor (RustDDS), back to back")):
+                if f.get(key):
+                    r = dict(f[key])
+                    r["floor"] = True
+                    row(name, r, f"{r['count']}")
+            dds_lost = "".join(f" / {f[k]['lost']}" for k in ("dds", "dds_back_to_back") if f.get(k))
             out.append(f"{'':<44} (round trip send -> echo -> recv, two processes; 'dur' = pings; lost: "
-                       f"{f['paced']['lost']} / {f['back_to_back']['lost']}"
-                       f"{' / ' + str(f['dds']['lost']) if f.get('dds') else ''})")
+                       f"{f['paced']['lost']} / {f['back_to_back']['lost']}{dds_lost}; CPU over the pinging)")
+            b2b = f.get("dds_back_to_back")
+            if b2b and b2b.get("median_us"):
+                out.append(f"{'':<44} (back to back, the DDS round trip alone allows at most "
+                           f"{1000.0 / b2b['mean_us']:.1f}x real time at 1 kHz: 1 ms over its mean)")
         else:
             row("3 UDP floor", f, "")
     for part, key, rows in (("scale", "pairs", "5 scale: {} pair(s), 1 kHz (worst plant)"),
