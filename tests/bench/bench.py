@@ -10,8 +10,12 @@ itself under `scripts/netns` when a non-loopback interface is up, or refuses wit
   3 floor     raw UDP round trip of a JointState-sized payload between two processes
               (examples/udp_floor.rs), paced at 1 kHz, and back to back; and the DDS floor: a
               ros2-client/RustDDS round trip of a torque command's JointState between two processes
-              with nothing else on the path (examples/dds_floor.rs), paced at 1 kHz; both count a
-              ping whose echo was not back by the next deadline as missed, as the plant counts periods
+              with nothing else on the path (examples/dds_floor.rs), paced at 1 kHz and back to back;
+              the same over ros2-client's Zenoh backend (tests/bench/zenoh_floor, peer to peer over
+              TCP on the loopback, when built: cargo build --release --manifest-path
+              tests/bench/zenoh_floor/Cargo.toml --target-dir target/zenoh_floor); each counts a
+              ping whose echo was not back by the next deadline as missed, as the plant counts periods,
+              and reports the CPU of both its processes over the pinging
   4 lockstep  simulated s per wall s: (a) `fjr launch --lockstep` (one process),
               (b) plant + controller processes with clock_mode:=lockstep, timed on /clock by an
               rclpy subscriber, (c) the same two alone, timed by the plant's own summary
@@ -64,6 +68,9 @@ CONTROLLER = RELEASE / "fjr_controller_node"
 FJR = RELEASE / "fjr"
 UDP_FLOOR = RELEASE / "examples" / "udp_floor"
 DDS_FLOOR = RELEASE / "examples" / "dds_floor"
+# A workspace of its own (ros2-client with the Zenoh backend; see its Cargo.toml).
+ZENOH_FLOOR_MANIFEST = REPO / "tests" / "bench" / "zenoh_floor" / "Cargo.toml"
+ZENOH_FLOOR = REPO / "target" / "zenoh_floor" / "release" / "zenoh_floor"
 STALLS = RELEASE / "examples" / "stalls"
 RCLPY_PD = REPO / "tests" / "bench" / "rclpy_pd.py"
 PARTS = ["pair", "rclpy", "floor", "lockstep", "scale", "rate", "stalls", "secured"]
@@ -663,7 +670,39 @@ class Bench:
         res["dds"] = self.dds_floor(d, self.args.floor_rate)
         # Back to back: what a lockstep step costs at least (one sample each way, nothing else).
         res["dds_back_to_back"] = self.dds_floor(d, 0.0)
+        if ZENOH_FLOOR.is_file():
+            res["zenoh"] = self.zenoh_floor(d, self.args.floor_rate)
+            res["zenoh_back_to_back"] = self.zenoh_floor(d, 0.0)
+        else:
+            res["zenoh_missing"] = (f"not built: cargo build --release --manifest-path "
+                                    f"{ZENOH_FLOOR_MANIFEST.relative_to(REPO)} --target-dir target/zenoh_floor")
         return res
+
+    def zenoh_floor(self, d, rate):
+        """The Zenoh floor: tests/bench/zenoh_floor, pong and ping peers over TCP on the loopback
+        (ZENOH_CONFIG_OVERRIDE, as rmw_zenoh reads it), paced at `rate` Hz (0: back to back)."""
+        s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+        s.close()
+        name = "paced" if rate > 0 else "back_to_back"
+        env = dict(os.environ)
+        env.pop("ZENOH_SESSION_CONFIG_URI", None)
+        pong_env = dict(env, ZENOH_CONFIG_OVERRIDE=f'listen/endpoints=["tcp/127.0.0.1:{port}"]')
+        ping_env = dict(env, ZENOH_CONFIG_OVERRIDE=f'connect/endpoints=["tcp/127.0.0.1:{port}"]')
+        pong = Proc(f"zenoh_pong_{name}", self.scheduled([ZENOH_FLOOR, "pong"]), pong_env, d)
+        try:
+            wait_for_log([pong], "echoing", 20, "the Zenoh echo")
+            count = self.args.dds_floor_count
+            argv = self.scheduled([ZENOH_FLOOR, "ping", "--count", count, "--rate", rate, "--quit"])
+            r, _ = run_example("zenoh_floor ping", argv, d / f"zenoh_ping_{name}.stdout",
+                               count / (rate or 5000.0) + 90, env=ping_env)
+        finally:
+            pong.stop(5)
+        line = next((l for l in pong.stdout().splitlines() if l.startswith("json: ")), None)
+        theirs = json.loads(line[len("json: "):]) if line else {}
+        r["cpu_cores"] = floor_cpu(r, [(theirs.get("cpu_s"), 0.0, theirs.get("wall_s"))])
+        return r
 
     def dds_floor(self, d, rate):
         """The DDS floor: examples/dds_floor, pong and ping processes, same scheduling as the nodes,
@@ -850,7 +889,8 @@ class Bench:
         return {
             "pair": a.duration + start,
             "rclpy": a.duration + start,
-            "floor": (2 * a.floor_count + a.dds_floor_count) / max(a.floor_rate, 1) + a.dds_floor_count / 2000 + 120,
+            "floor": (2 * a.floor_count + 2 * a.dds_floor_count) / max(a.floor_rate, 1) + a.dds_floor_count / 1000
+            + 180,
             "lockstep": 2 * (60 + 5 * a.lockstep_sim) + a.discovery_timeout,
             "scale": sum(a.scale_duration + start + 5 * n for n in a.scale_n),
             "rate": len(a.rates) * (a.rate_duration + start),
@@ -1019,18 +1059,23 @@ def render(report):
                 r["lost"] = f[key]["lost"]
                 row(name, r, f"{f[key]['count']}")
             for key, name in (("dds", f"3 DDS floor (RustDDS), paced {o['floor_rate']:g} Hz"),
-                              ("dds_back_to_back", "3 DDS floor (RustDDS), back to back")):
+                              ("dds_back_to_back", "3 DDS floor (RustDDS), back to back"),
+                              ("zenoh", f"3 Zenoh floor (ros2-client), paced {o['floor_rate']:g} Hz"),
+                              ("zenoh_back_to_back", "3 Zenoh floor (ros2-client), back to back")):
                 if f.get(key):
                     r = dict(f[key])
                     r["floor"] = True
                     row(name, r, f"{r['count']}")
+            if f.get("zenoh_missing"):
+                out.append(f"{'3 Zenoh floor':<44} {f['zenoh_missing']}")
             dds_lost = "".join(f" / {f[k]['lost']}" for k in ("dds", "dds_back_to_back") if f.get(k))
             out.append(f"{'':<44} (round trip send -> echo -> recv, two processes; 'dur' = pings; lost: "
                        f"{f['paced']['lost']} / {f['back_to_back']['lost']}{dds_lost}; CPU over the pinging)")
-            b2b = f.get("dds_back_to_back")
-            if b2b and b2b.get("median_us"):
-                out.append(f"{'':<44} (back to back, the DDS round trip alone allows at most "
-                           f"{1000.0 / b2b['mean_us']:.1f}x real time at 1 kHz: 1 ms over its mean)")
+            for key, what in (("dds_back_to_back", "DDS"), ("zenoh_back_to_back", "Zenoh")):
+                b2b = f.get(key)
+                if b2b and b2b.get("mean_us"):
+                    out.append(f"{'':<44} (back to back, the {what} round trip alone allows at most "
+                               f"{1000.0 / b2b['mean_us']:.1f}x real time at 1 kHz: 1 ms over its mean)")
         else:
             row("3 UDP floor", f, "")
     for part, key, rows in (("scale", "pairs", "5 scale: {} pair(s), 1 kHz (worst plant)"),
