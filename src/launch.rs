@@ -123,6 +123,10 @@ pub struct LaunchOptions {
     pub namespace: String,
     /// DDS domain (None: `ROS_DOMAIN_ID`).
     pub domain: Option<u16>,
+    /// The control stream (states, commands) also straight from node to node in this process
+    /// ([`fjr_ros::intra`], as rclcpp's `use_intra_process_comms`); every topic stays on DDS.
+    /// Unsecured only (secured, each node has a participant of its own and stays on DDS).
+    pub intra_process: bool,
 }
 
 /// The SROS2 enclaves of a secured `fjr launch` (`ROS_SECURITY_ENABLE=true`): the plant, the
@@ -147,6 +151,7 @@ impl Default for LaunchOptions {
             duration: 12.0,
             namespace: "/".into(),
             domain: None,
+            intra_process: true,
         }
     }
 }
@@ -263,13 +268,24 @@ pub async fn launch_observed(
     // `wait_for_publisher` would need a spinner, which fjr does not run; see
     // fjr_ros::param_server.)
     let answers = controller.answers();
-    let ctrl_task = tokio::spawn(controller.run(stop_rx.clone()));
-    let plant = PlantNode::new(
+    let mut plant = PlantNode::new(
         &plant_ctx,
         identity(PLANT_NODE, &opts.namespace)?,
         params.plant.clone(),
     )
     .map_err(LaunchError::node(PLANT_NODE))?;
+    if opts.intra_process && !secured {
+        if let (Some(commands), Some(states)) = (plant.intra_commands(), controller.intra_states())
+        {
+            let (plant_id, controller_id) = (
+                plant.state_publisher_id(),
+                controller.command_publisher_id(),
+            );
+            plant.connect_intra(states, controller_id);
+            controller.connect_intra(commands, plant_id);
+        }
+    }
+    let ctrl_task = tokio::spawn(controller.run(stop_rx.clone()));
     let plant_task = tokio::spawn(plant.run(stop_rx.clone(), Some(opts.duration)));
 
     let mut collector = Collector::new(&scenario, lockstep);

@@ -97,6 +97,11 @@ struct LaunchArgs {
     /// Namespace of both nodes.
     #[arg(long, default_value = "/")]
     namespace: String,
+    /// Keep the control stream between the two nodes on DDS only. By default the states and
+    /// commands also go straight from node to node in this process (as rclcpp's
+    /// use_intra_process_comms), still published on DDS for everyone else.
+    #[arg(long)]
+    no_intra_process: bool,
 }
 
 impl Default for LaunchArgs {
@@ -110,6 +115,7 @@ impl Default for LaunchArgs {
             lockstep: false,
             duration: 12.0,
             namespace: "/".into(),
+            no_intra_process: false,
         }
     }
 }

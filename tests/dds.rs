@@ -234,7 +234,11 @@ fn wrench_injected_by_a_third_node_causes_the_transition() {
     let Some(iso) = fjr_ros::isolated!() else {
         return;
     };
-    let o = opts(&["regulation"], 8.0, iso.domain);
+    let mut o = opts(&["regulation"], 8.0, iso.domain);
+    // The pusher paces itself on the /clock ticks it sees. With the intra-process control stream
+    // a lockstep second passes in about 70 ms, and under the load of the other tests the pusher
+    // once saw too few ticks of [4, 5) s; the DDS-only pair (half as fast) leaves it time.
+    o.intra_process = false;
     let p = resolve(&o).unwrap();
     let rt = runtime();
     let r = rt.block_on(async {
@@ -585,7 +589,11 @@ fn ros2_control_output_carries_the_commanded_torque() {
     let Some(iso) = fjr_ros::isolated!() else {
         return;
     };
-    let mut o = opts(&["regulation"], 1.0, iso.domain);
+    // Realtime, 2 s: the stub, a participant of its own, matches the controller's writer only
+    // after discovery, and a lockstep second of scenario time can be over by then (70 ms with the
+    // intra-process control stream; once only 6 of its commands arrived).
+    let mut o = opts(&["regulation"], 2.0, iso.domain);
+    o.lockstep = false;
     o.controller_overrides = vec![("ros2_control.enabled".into(), "true".into())];
     let p = resolve(&o).unwrap();
     let rt = runtime();
@@ -627,4 +635,84 @@ fn ros2_control_output_carries_the_commanded_torque() {
             "{d:?} is not a torque the controller commanded"
         );
     }
+}
+
+#[test]
+fn intra_process_lockstep_equals_the_dds_only_run_sample_for_sample() {
+    let Some(iso) = fjr_ros::isolated!() else {
+        return;
+    };
+    let mut o = opts(&[], 8.0, iso.domain);
+    let intra = run(&o);
+    o.intra_process = false;
+    let dds = run(&o);
+    assert_eq!(intra.samples.len(), dds.samples.len());
+    for (a, b) in intra.samples.iter().zip(&dds.samples) {
+        assert_eq!(a.t, b.t);
+        assert_eq!(a.state, b.state, "state at t = {}", a.t);
+        assert_eq!(a.out.tau, b.out.tau, "command at t = {}", a.t);
+        assert_eq!(a.out.mode, b.out.mode, "mode at t = {}", a.t);
+    }
+    assert_eq!(intra.transitions, dds.transitions);
+    // Each command was taken once: its DDS copy was dropped, not counted as a second publisher's
+    // or a repeat.
+    let c = intra.plant.counters;
+    assert_eq!(c.commands, c.steps, "{c:?}");
+    assert_eq!((c.foreign_commands, c.rejected_commands), (0, 0), "{c:?}");
+    assert_eq!(c, dds.plant.counters);
+    assert_eq!(intra.controller.counters, dds.controller.counters);
+}
+
+#[test]
+fn intra_process_keeps_the_control_stream_on_dds_for_everyone_else() {
+    let Some(iso) = fjr_ros::isolated!() else {
+        return;
+    };
+    // Realtime, 2 s: a user's subscriber in a participant of its own sees the commands once
+    // discovery has matched it (see ros2_control_output_carries_the_commanded_torque).
+    let mut o = opts(&["regulation"], 2.0, iso.domain);
+    o.lockstep = false;
+    assert!(o.intra_process, "the default");
+    let p = resolve(&o).unwrap();
+    let rt = runtime();
+    let (r, got) = rt.block_on(async {
+        let ctx = fjr_ros::context::create_context_in_domain(iso.domain).unwrap();
+        let (id, mut node) = side_node(&ctx, "torque_cmd_listener");
+        let sub = topics::subscription::<fjr_msgs::JointState>(
+            &mut node,
+            &id,
+            "/fjr/torque_cmd",
+            &state_qos(),
+        )
+        .unwrap();
+        let collector = tokio::spawn(async move {
+            let mut got = Vec::new();
+            while let Ok(Ok((m, _))) =
+                tokio::time::timeout(std::time::Duration::from_secs(1), sub.async_take()).await
+            {
+                got.push(m);
+            }
+            got
+        });
+        let (_tx, rx) = watch::channel(false);
+        let r = launch(&o, p, rx).await.unwrap();
+        let got = collector.await.unwrap();
+        drop(node);
+        (r, got)
+    });
+    assert!(got.len() > 100, "received {} commands", got.len());
+    let sent: Vec<[f64; 2]> = r
+        .samples
+        .iter()
+        .map(|s| [s.out.tau.x, s.out.tau.y])
+        .collect();
+    for m in &got {
+        assert!(
+            sent.contains(&[m.effort[0], m.effort[1]]),
+            "{:?} is not a torque the controller commanded",
+            m.effort
+        );
+    }
+    let c = r.plant.counters;
+    assert_eq!((c.foreign_commands, c.rejected_commands), (0, 0), "{c:?}");
 }

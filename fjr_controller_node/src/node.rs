@@ -15,7 +15,9 @@ use fjr_core::params::ParamSet;
 use fjr_msgs::convert::{controller_state, torque_command};
 use fjr_msgs::{DynamicJointState, Float64MultiArray, JointState, StringMsg, Time, WrenchStamped};
 use fjr_ros::catalogue;
+use fjr_ros::intra::{Inbox, Outbox};
 use fjr_ros::names::{NameError, NodeIdentity};
+use fjr_ros::port::Received;
 use fjr_ros::realtime::Realtime;
 use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::sentinel::Watched;
@@ -125,10 +127,21 @@ impl Inputs {
     }
 }
 
+/// The in-process side of the control stream ([`fjr_ros::intra`]): states from a plant in this
+/// process, and commands to it.
+struct Intra {
+    states: Inbox<Received<DynamicJointState>>,
+    /// Set once connected ([`ControllerNode::connect_intra`]).
+    commands: Option<Outbox<Received<JointState>>>,
+    /// The in-process plant's DDS identity: the DDS copies of its states are dropped.
+    peer: Option<u128>,
+}
+
 /// The controller's DDS port. Its endpoints are declared before the base, which holds the DDS
 /// node: fields drop in order, and endpoints must go first.
 struct DdsController {
     out: Outputs,
+    intra: Option<Intra>,
     inputs: Inputs,
     /// Every new answer, in process ([`ControllerNode::answers`]).
     tap: Option<Sender<Answered>>,
@@ -177,6 +190,7 @@ impl ControllerNode {
         Ok(Self {
             port: DdsController {
                 out,
+                intra: None,
                 inputs,
                 tap: None,
                 base,
@@ -192,6 +206,42 @@ impl ControllerNode {
         let (tx, rx) = channel();
         self.port.tap = Some(tx);
         rx
+    }
+
+    /// Intra-process delivery ([`fjr_ros::intra`]): the outbox through which a plant in this
+    /// process sends its states straight to this controller's loop (they stay on DDS too), or
+    /// None where the loop cannot wait on it or reads the separate state topics
+    /// (`state_input: separate_topics`). Connect the commands with
+    /// [`ControllerNode::connect_intra`].
+    pub fn intra_states(&mut self) -> Option<Outbox<Received<DynamicJointState>>> {
+        if !matches!(self.port.inputs, Inputs::Dynamic(_)) {
+            return None;
+        }
+        let (states, outbox) = self.port.base.inbox(3)?;
+        self.port.intra = Some(Intra {
+            states,
+            commands: None,
+            peer: None,
+        });
+        Some(outbox)
+    }
+
+    /// The controller's identity as a receiver of its commands sees it.
+    pub fn command_publisher_id(&self) -> u128 {
+        self.port.out.cmd.publisher_id()
+    }
+
+    /// Sends every command to the in-process plant through `commands` too, and takes that
+    /// plant's states (DDS identity `peer`) only from [`ControllerNode::intra_states`]' inbox:
+    /// their DDS copies are dropped, and no longer wake the loop.
+    pub fn connect_intra(&mut self, commands: Outbox<Received<JointState>>, peer: u128) {
+        if let (Some(intra), Inputs::Dynamic(sub)) =
+            (self.port.intra.as_mut(), &mut self.port.inputs)
+        {
+            intra.commands = Some(commands.with_sender(self.port.out.cmd.publisher_id()));
+            intra.peer = Some(peer);
+            self.port.base.deregister(sub);
+        }
     }
 
     /// Answers states until `stop` turns true.
@@ -231,11 +281,25 @@ fjr_ros::dds_node_port!(DdsController, base {
 
 impl ControllerPort for DdsController {
     fn take_state(&mut self) -> Option<StateMsg> {
-        self.inputs.take()
+        let Some(intra) = &self.intra else {
+            return self.inputs.take();
+        };
+        if let Some(s) = intra.states.take() {
+            return Some(StateMsg::Dynamic(s));
+        }
+        // The in-process plant's states came through the inbox: drop their DDS copies.
+        std::iter::from_fn(|| self.inputs.take()).find(|s| match (s, intra.peer) {
+            (StateMsg::Dynamic(r), Some(p)) => r.publisher != p,
+            _ => true,
+        })
     }
 
     fn publish_command(&mut self, stamp: Time, tau: &Vector2<f64>) {
-        self.out.cmd.publish(torque_command(stamp, tau));
+        let msg = torque_command(stamp, tau);
+        if let Some(out) = self.intra.as_ref().and_then(|i| i.commands.as_ref()) {
+            out.send(Received::ok(msg.clone(), out.from()));
+        }
+        self.out.cmd.publish(msg);
         // The command is the answer; what follows (the state, the mode, ros2_control) is for users.
         // With both nodes on one CPU, the plant's loop is runnable once the command is through the
         // DDS threads: let it take the command before this thread builds the rest.

@@ -10,6 +10,7 @@ use fjr_core::params::ParamSet;
 use fjr_msgs::convert::{dynamic_joint_state, PlantState};
 use fjr_msgs::{DynamicJointState, JointState, Time, WrenchStamped};
 use fjr_ros::catalogue;
+use fjr_ros::intra::{Inbox, Outbox};
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::port::Received;
 use fjr_ros::realtime::Realtime;
@@ -40,10 +41,21 @@ struct Outputs {
 
 fjr_ros::repair_fields!(Outputs { dynamic });
 
+/// The in-process side of the control stream ([`fjr_ros::intra`]): commands from a controller in
+/// this process, and states to it.
+struct Intra {
+    commands: Inbox<Received<JointState>>,
+    /// Set once connected ([`PlantNode::connect_intra`]).
+    states: Option<Outbox<Received<DynamicJointState>>>,
+    /// The in-process controller's DDS identity: the DDS copies of its commands are dropped.
+    peer: Option<u128>,
+}
+
 /// The plant's DDS port. Its endpoints are declared before the base, which holds the DDS node:
 /// fields drop in order, and endpoints must go first.
 struct DdsPlant {
     out: Outputs,
+    intra: Option<Intra>,
     clock_follower: Option<ClockFollower>,
     torque_sub: Subscription<JointState>,
     wrench_sub: Subscription<WrenchStamped>,
@@ -110,6 +122,7 @@ impl PlantNode {
         Ok(Self {
             port: DdsPlant {
                 out,
+                intra: None,
                 clock_follower,
                 torque_sub,
                 wrench_sub,
@@ -118,6 +131,36 @@ impl PlantNode {
             },
             settings,
         })
+    }
+
+    /// Intra-process delivery ([`fjr_ros::intra`]): the outbox through which a controller in this
+    /// process sends its commands straight to this plant's loop (they stay on DDS too), or None
+    /// where the loop cannot wait on it. Connect the states with [`PlantNode::connect_intra`].
+    pub fn intra_commands(&mut self) -> Option<Outbox<Received<JointState>>> {
+        let (commands, outbox) = self.port.base.inbox(2)?;
+        self.port.intra = Some(Intra {
+            commands,
+            states: None,
+            peer: None,
+        });
+        Some(outbox.with_sender(0))
+    }
+
+    /// The plant's identity as a receiver of its states sees it.
+    pub fn state_publisher_id(&self) -> u128 {
+        self.port.out.dynamic.publisher_id()
+    }
+
+    /// Sends every state to the in-process controller through `states` too, and takes that
+    /// controller's commands (DDS identity `peer`) only from [`PlantNode::intra_commands`]' inbox:
+    /// their DDS copies are dropped, and no longer wake the loop. Commands of any other publisher
+    /// still come over DDS.
+    pub fn connect_intra(&mut self, states: Outbox<Received<DynamicJointState>>, peer: u128) {
+        if let Some(intra) = self.port.intra.as_mut() {
+            intra.states = Some(states.with_sender(self.port.out.dynamic.publisher_id()));
+            intra.peer = Some(peer);
+            self.port.base.deregister(&mut self.port.torque_sub);
+        }
     }
 
     /// Runs until `stop` turns true or the scenario time reaches `max_time`.
@@ -157,7 +200,14 @@ fjr_ros::dds_node_port!(DdsPlant, base {
 
 impl PlantPort for DdsPlant {
     fn take_command(&mut self) -> Option<Received<JointState>> {
-        received(&self.torque_sub)
+        let Some(intra) = &self.intra else {
+            return received(&self.torque_sub);
+        };
+        if let Some(c) = intra.commands.take() {
+            return Some(c);
+        }
+        // The in-process controller's commands came through the inbox: drop their DDS copies.
+        std::iter::from_fn(|| received(&self.torque_sub)).find(|c| intra.peer != Some(c.publisher))
     }
 
     fn take_wrench(&mut self) -> Option<Received<WrenchStamped>> {
@@ -186,7 +236,11 @@ impl PlantPort for DdsPlant {
         in_order: bool,
         users: bool,
     ) -> Option<u64> {
-        self.out.dynamic.publish(dynamic_joint_state(stamp, state));
+        let msg = dynamic_joint_state(stamp, state);
+        if let Some(out) = self.intra.as_ref().and_then(|i| i.states.as_ref()) {
+            out.send(Received::ok(msg.clone(), out.from()));
+        }
+        self.out.dynamic.publish(msg);
         self.users.send(stamp, *state, in_order, users)
     }
 

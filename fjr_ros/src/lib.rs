@@ -46,6 +46,7 @@
 pub mod catalogue;
 pub mod cli;
 pub mod context;
+pub mod intra;
 pub mod isolation;
 pub mod logging;
 pub mod names;

@@ -115,6 +115,14 @@ impl<T: RosMessage + Serialize> ResilientPublisher<T> {
         &self.topic
     }
 
+    /// Its publisher identity as a receiver sees it ([`crate::topics::publisher_of`]: the GUID
+    /// prefix of the writer, the same after a repair).
+    pub fn publisher_id(&self) -> u128 {
+        let mut b = [0u8; 16];
+        b[4..].copy_from_slice(&self.publisher.gid().as_bytes()[..12]);
+        u128::from_be_bytes(b)
+    }
+
     /// Publishes `msg` without blocking; false when the sample was refused. A refusal by a full
     /// window marks the writer for replacement at the next [`Repair::repair`]; on a latched
     /// (transient-local) topic the newest refused sample then goes into the new writer, so late

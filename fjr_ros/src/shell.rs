@@ -273,6 +273,25 @@ impl DdsBase {
         }
     }
 
+    /// Stops waking [`DdsBase::wait`] for `source` (its samples are still taken when the loop
+    /// asks). For a subscription whose samples come in process instead ([`crate::intra`]).
+    pub fn deregister(&mut self, source: &mut impl mio::event::Source) {
+        if let Ok(w) = &self.wait {
+            w.release(source);
+        }
+    }
+
+    /// An inbox whose samples wake [`DdsBase::wait`] as `index`, and its outbox for an in-process
+    /// sender ([`crate::intra`]); None where this node cannot wait on samples (it then takes its
+    /// inputs at its deadlines, and stays on DDS).
+    pub fn inbox<T>(
+        &mut self,
+        index: usize,
+    ) -> Option<(crate::intra::Inbox<T>, crate::intra::Outbox<T>)> {
+        let waker = self.wait.as_ref().ok()?.waker(index).ok()?;
+        Some(crate::intra::channel(waker))
+    }
+
     /// Starts the node: parameter services served (on the current tokio runtime), the loop's
     /// clock at zero, `stop` watched.
     pub fn start(&mut self, stop: watch::Receiver<bool>) {

@@ -49,6 +49,12 @@ impl ReadyWait {
             .register(source, Token(index), Interest::READABLE)
     }
 
+    /// A waker that makes this wait report `index` from any thread (one per wait: mio allows one
+    /// waker per poll), for an in-process sender ([`crate::intra`]).
+    pub fn waker(&self, index: usize) -> io::Result<mio::Waker> {
+        mio::Waker::new(self.poll.registry(), Token(index))
+    }
+
     /// Sets the timer to `deadline` ahead of [`Self::until`] with the same deadline, which then
     /// goes straight to sleep: a loop arms its next deadline before it publishes, so that setting
     /// the timer (a system call, on a virtual machine also an exit to the hypervisor) is not

@@ -25,6 +25,7 @@ pub fn run(args: &LaunchArgs) -> Result<ExitCode> {
         duration: args.duration,
         namespace: args.namespace.clone(),
         domain: None,
+        intra_process: !args.no_intra_process,
     };
     let p = launch::resolve(&opts).map_err(BadConfig::new)?;
     fjr_ros::context::domain_id_from_env().map_err(BadConfig::new)?;
