@@ -63,6 +63,35 @@ fn run(o: &LaunchOptions) -> LaunchResult {
     rt.block_on(launch(o, p, rx)).unwrap()
 }
 
+/// Runs `o` while a user's node `name` (a participant of its own) takes every `M` on `topic`
+/// (reliable), until none has come for 1 s.
+fn run_with_listener<M>(o: &LaunchOptions, name: &str, topic: &str) -> (LaunchResult, Vec<M>)
+where
+    M: fjr_msgs::RosMessage + serde::de::DeserializeOwned + Send + Sync + 'static,
+{
+    let p = resolve(o).unwrap();
+    let rt = runtime();
+    rt.block_on(async {
+        let ctx = fjr_ros::context::create_context_in_domain(o.domain.unwrap()).unwrap();
+        let (id, mut node) = side_node(&ctx, name);
+        let sub = topics::subscription::<M>(&mut node, &id, topic, &state_qos()).unwrap();
+        let collector = tokio::spawn(async move {
+            let mut got = Vec::new();
+            while let Ok(Ok((m, _))) =
+                tokio::time::timeout(std::time::Duration::from_secs(1), sub.async_take()).await
+            {
+                got.push(m);
+            }
+            got
+        });
+        let (_tx, rx) = watch::channel(false);
+        let r = launch(o, p, rx).await.unwrap();
+        let got = collector.await.unwrap();
+        drop(node);
+        (r, got)
+    })
+}
+
 #[test]
 fn lockstep_regulation_converges_to_q_d() {
     let Some(iso) = fjr_ros::isolated!() else {
@@ -595,33 +624,12 @@ fn ros2_control_output_carries_the_commanded_torque() {
     let mut o = opts(&["regulation"], 2.0, iso.domain);
     o.lockstep = false;
     o.controller_overrides = vec![("ros2_control.enabled".into(), "true".into())];
-    let p = resolve(&o).unwrap();
-    let rt = runtime();
-    let (r, got) = rt.block_on(async {
-        let ctx = fjr_ros::context::create_context_in_domain(iso.domain).unwrap();
-        let (id, mut node) = side_node(&ctx, "forward_command_controller_stub");
-        let sub = topics::subscription::<fjr_msgs::Float64MultiArray>(
-            &mut node,
-            &id,
-            "/effort_controller/commands",
-            &state_qos(),
-        )
-        .unwrap();
-        let collector = tokio::spawn(async move {
-            let mut got = Vec::new();
-            while let Ok(Ok((m, _))) =
-                tokio::time::timeout(std::time::Duration::from_secs(1), sub.async_take()).await
-            {
-                got.push(m.data);
-            }
-            got
-        });
-        let (_tx, rx) = watch::channel(false);
-        let r = launch(&o, p, rx).await.unwrap();
-        let got = collector.await.unwrap();
-        drop(node);
-        (r, got)
-    });
+    let (r, got) = run_with_listener::<fjr_msgs::Float64MultiArray>(
+        &o,
+        "forward_command_controller_stub",
+        "/effort_controller/commands",
+    );
+    let got: Vec<Vec<f64>> = got.into_iter().map(|m| m.data).collect();
     assert!(got.len() > 100, "received {} commands", got.len());
     let sent: Vec<[f64; 2]> = r
         .samples
@@ -673,33 +681,8 @@ fn intra_process_keeps_the_control_stream_on_dds_for_everyone_else() {
     let mut o = opts(&["regulation"], 2.0, iso.domain);
     o.lockstep = false;
     assert!(o.intra_process, "the default");
-    let p = resolve(&o).unwrap();
-    let rt = runtime();
-    let (r, got) = rt.block_on(async {
-        let ctx = fjr_ros::context::create_context_in_domain(iso.domain).unwrap();
-        let (id, mut node) = side_node(&ctx, "torque_cmd_listener");
-        let sub = topics::subscription::<fjr_msgs::JointState>(
-            &mut node,
-            &id,
-            "/fjr/torque_cmd",
-            &state_qos(),
-        )
-        .unwrap();
-        let collector = tokio::spawn(async move {
-            let mut got = Vec::new();
-            while let Ok(Ok((m, _))) =
-                tokio::time::timeout(std::time::Duration::from_secs(1), sub.async_take()).await
-            {
-                got.push(m);
-            }
-            got
-        });
-        let (_tx, rx) = watch::channel(false);
-        let r = launch(&o, p, rx).await.unwrap();
-        let got = collector.await.unwrap();
-        drop(node);
-        (r, got)
-    });
+    let (r, got) =
+        run_with_listener::<fjr_msgs::JointState>(&o, "torque_cmd_listener", "/fjr/torque_cmd");
     assert!(got.len() > 100, "received {} commands", got.len());
     let sent: Vec<[f64; 2]> = r
         .samples

@@ -690,19 +690,27 @@ class Bench:
         env.pop("ZENOH_SESSION_CONFIG_URI", None)
         pong_env = dict(env, ZENOH_CONFIG_OVERRIDE=f'listen/endpoints=["tcp/127.0.0.1:{port}"]')
         ping_env = dict(env, ZENOH_CONFIG_OVERRIDE=f'connect/endpoints=["tcp/127.0.0.1:{port}"]')
-        pong = Proc(f"zenoh_pong_{name}", self.scheduled([ZENOH_FLOOR, "pong"]), pong_env, d)
+        count = self.args.dds_floor_count
+        r, _, _ = self.ping_pong("zenoh_floor", d, name, rate, self.scheduled([ZENOH_FLOOR, "pong"]), pong_env,
+                                 self.scheduled([ZENOH_FLOOR, "ping", "--count", count, "--rate", rate, "--quit"]),
+                                 ping_env)
+        return r
+
+    def ping_pong(self, what, d, name, rate, pong_argv, pong_env, ping_argv, ping_env):
+        """A floor's two processes: the echo, then the pings to the end; the ping's JSON with the CPU
+        of both (the pong prints its own when the ping's QUIT reaches it), the ping's completed
+        process and the pong's stderr."""
+        pong = Proc(f"{what}_pong_{name}", pong_argv, pong_env, d)
         try:
-            wait_for_log([pong], "echoing", 20, "the Zenoh echo")
-            count = self.args.dds_floor_count
-            argv = self.scheduled([ZENOH_FLOOR, "ping", "--count", count, "--rate", rate, "--quit"])
-            r, _ = run_example("zenoh_floor ping", argv, d / f"zenoh_ping_{name}.stdout",
-                               count / (rate or 5000.0) + 90, env=ping_env)
+            wait_for_log([pong], "echoing", 20, f"the {what} echo")
+            r, cp = run_example(f"{what} ping", ping_argv, d / f"{what}_ping_{name}.stdout",
+                                self.args.dds_floor_count / (rate or 5000.0) + 90, env=ping_env)
         finally:
             pong.stop(5)
         line = next((l for l in pong.stdout().splitlines() if l.startswith("json: ")), None)
         theirs = json.loads(line[len("json: "):]) if line else {}
         r["cpu_cores"] = floor_cpu(r, [(theirs.get("cpu_s"), 0.0, theirs.get("wall_s"))])
-        return r
+        return r, cp, pong.stderr()
 
     def dds_floor(self, d, rate):
         """The DDS floor: examples/dds_floor, pong and ping processes, same scheduling as the nodes,
@@ -711,20 +719,10 @@ class Bench:
         env = self.env(domain)
         rt = ["--priority", self.args.realtime_priority, "--cpu", self.args.cpu]
         name = "paced" if rate > 0 else "back_to_back"
-        pong = Proc(f"dds_pong_{name}", [DDS_FLOOR, "pong", *rt], env, d)
-        try:
-            wait_for_log([pong], "echoing", 10, "the DDS echo")
-            count = self.args.dds_floor_count
-            argv = [DDS_FLOOR, "ping", "--count", count, "--rate", rate, "--quit", *rt]
-            r, cp = run_example("dds_floor ping", argv, d / f"dds_ping_{name}.stdout",
-                                count / (rate or 5000.0) + 90, env=env)
-            r["realtime_applied"] = "normal scheduling" not in cp.stderr + pong.stderr()
-        finally:
-            pong.stop(5)
-        # The pong prints its CPU over the pinging when the ping's QUIT reaches it.
-        line = next((l for l in pong.stdout().splitlines() if l.startswith("json: ")), None)
-        theirs = json.loads(line[len("json: "):]) if line else {}
-        r["cpu_cores"] = floor_cpu(r, [(theirs.get("cpu_s"), 0.0, theirs.get("wall_s"))])
+        count = self.args.dds_floor_count
+        r, cp, pong_err = self.ping_pong("dds_floor", d, name, rate, [DDS_FLOOR, "pong", *rt], env,
+                                         [DDS_FLOOR, "ping", "--count", count, "--rate", rate, "--quit", *rt], env)
+        r["realtime_applied"] = "normal scheduling" not in cp.stderr + pong_err
         return r
 
     def scheduled(self, argv):

@@ -23,8 +23,14 @@
 //! time, paced at `--rate` Hz (0: back to back), and prints the round trips as `dds_floor` does:
 //! a human line and a `json: {...}` line with the same fields.
 
+// The round-trip statistics and CPU figures of the other floors, shared by path (this crate is a
+// workspace of its own).
+#[path = "../../../../examples/common/round_trips.rs"]
+mod round_trips;
+
 use ros2_client::zenoh::{Context, Node, Publisher, Subscription};
 use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
+use round_trips::{cpu_json, process_cpu_seconds, RoundTrips};
 use serde::{Deserialize, Serialize};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -69,23 +75,6 @@ fn ping_msg(seq: u64) -> JointState {
         name: vec!["joint1".into(), "joint2".into()],
         effort: vec![0.5, -0.25],
         ..Default::default()
-    }
-}
-
-/// CPU time [s] of this process's threads (`/proc/self/task/*/schedstat`), as the other floors.
-fn process_cpu_seconds() -> Option<f64> {
-    let mut ns = 0u64;
-    for task in std::fs::read_dir("/proc/self/task").ok()? {
-        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
-        ns += stat.split_whitespace().next()?.parse::<u64>().ok()?;
-    }
-    Some(ns as f64 * 1e-9)
-}
-
-fn cpu_json(cpu0: Option<f64>) -> String {
-    match (cpu0, process_cpu_seconds()) {
-        (Some(a), Some(b)) => format!("\"cpu_s\": {:.4}", b - a),
-        _ => "\"cpu_s\": null".into(),
     }
 }
 
@@ -150,11 +139,6 @@ struct PingArgs {
     quit: bool,
 }
 
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[rank - 1]
-}
-
 fn ping(a: &PingArgs) -> Result<(), Error> {
     let e = ends("zenoh_floor_ping", "ping", "pong")?;
     // Discovery: ping until one comes back (pings before the subscriptions meet are lost).
@@ -207,34 +191,20 @@ fn ping(a: &PingArgs) -> Result<(), Error> {
         e.tx.publish(q).map_err(|e| format!("publish: {e:?}"))?;
         std::thread::sleep(Duration::from_millis(200));
     }
-    rtts.sort_by(f64::total_cmp);
-    let n = rtts.len().max(1);
-    let mean = rtts.iter().sum::<f64>() / n as f64;
-    let missed = period.map_or("null".to_string(), |_| {
-        format!("{:.3}", 1000.0 * missed as f64 / n as f64)
-    });
-    let (min, med, p99, p999, max) = (
-        rtts[0],
-        quantile(&rtts, 0.5),
-        quantile(&rtts, 0.99),
-        quantile(&rtts, 0.999),
-        rtts[rtts.len() - 1],
+    let r = RoundTrips::of(rtts, 0, period.map(|_| missed));
+    println!(
+        "zenoh_floor: {} round trips ({} Hz, {} warm-up pings not counted, 0 lost) in {wall:.2} s: {}",
+        r.count,
+        a.rate,
+        a.warmup,
+        r.line()
     );
     println!(
-        "zenoh_floor: {} round trips ({} Hz, {} warm-up pings not counted, 0 lost) in {wall:.2} s: \
-         min {min:.1} µs, median {med:.1} µs, mean {mean:.1} µs, p99 {p99:.1} µs, p99.9 {p999:.1} µs, \
-         max {max:.1} µs, missed {missed} ‰",
-        rtts.len(),
+        "json: {{\"count\": {}, \"lost\": 0, \"rate_hz\": {}, \"warmup\": {}, \"wall_s\": {wall:.3}, {cpu}, {}}}",
+        r.count,
         a.rate,
-        a.warmup
-    );
-    println!(
-        "json: {{\"count\": {}, \"lost\": 0, \"rate_hz\": {}, \"warmup\": {}, \"wall_s\": {wall:.3}, {cpu}, \
-         \"min_us\": {min:.1}, \"median_us\": {med:.1}, \"mean_us\": {mean:.1}, \"p99_us\": {p99:.1}, \
-         \"p999_us\": {p999:.1}, \"max_us\": {max:.1}, \"missed_per_mille\": {missed}}}",
-        rtts.len(),
-        a.rate,
-        a.warmup
+        a.warmup,
+        r.json_fields()
     );
     Ok(())
 }
