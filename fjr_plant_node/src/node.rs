@@ -143,7 +143,7 @@ impl PlantNode {
             states: None,
             peer: None,
         });
-        Some(outbox.with_sender(0))
+        Some(outbox)
     }
 
     /// The plant's identity as a receiver of its states sees it.
