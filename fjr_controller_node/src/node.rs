@@ -15,7 +15,7 @@ use fjr_core::params::ParamSet;
 use fjr_msgs::convert::{controller_state, torque_command};
 use fjr_msgs::{DynamicJointState, Float64MultiArray, JointState, StringMsg, Time, WrenchStamped};
 use fjr_ros::catalogue;
-use fjr_ros::intra::{Inbox, Outbox};
+use fjr_ros::intra::{Link, Outbox};
 use fjr_ros::names::{NameError, NodeIdentity};
 use fjr_ros::port::Received;
 use fjr_ros::realtime::Realtime;
@@ -127,21 +127,12 @@ impl Inputs {
     }
 }
 
-/// The in-process side of the control stream ([`fjr_ros::intra`]): states from a plant in this
-/// process, and commands to it.
-struct Intra {
-    states: Inbox<Received<DynamicJointState>>,
-    /// Set once connected ([`ControllerNode::connect_intra`]).
-    commands: Option<Outbox<Received<JointState>>>,
-    /// The in-process plant's DDS identity: the DDS copies of its states are dropped.
-    peer: Option<u128>,
-}
-
 /// The controller's DDS port. Its endpoints are declared before the base, which holds the DDS
 /// node: fields drop in order, and endpoints must go first.
 struct DdsController {
     out: Outputs,
-    intra: Option<Intra>,
+    /// States from a plant in this process, commands to it ([`fjr_ros::intra`]).
+    intra: Option<Link<DynamicJointState, JointState>>,
     inputs: Inputs,
     /// Every new answer, in process ([`ControllerNode::answers`]).
     tap: Option<Sender<Answered>>,
@@ -218,11 +209,7 @@ impl ControllerNode {
             return None;
         }
         let (states, outbox) = self.port.base.inbox(3)?;
-        self.port.intra = Some(Intra {
-            states,
-            commands: None,
-            peer: None,
-        });
+        self.port.intra = Some(Link::new(states));
         Some(outbox)
     }
 
@@ -235,12 +222,11 @@ impl ControllerNode {
     /// plant's states (DDS identity `peer`) only from [`ControllerNode::intra_states`]' inbox:
     /// their DDS copies are dropped, and no longer wake the loop.
     pub fn connect_intra(&mut self, commands: Outbox<Received<JointState>>, peer: u128) {
-        if let (Some(intra), Inputs::Dynamic(sub)) =
+        if let (Some(link), Inputs::Dynamic(sub)) =
             (self.port.intra.as_mut(), &mut self.port.inputs)
         {
-            intra.commands = Some(commands.with_sender(self.port.out.cmd.publisher_id()));
-            intra.peer = Some(peer);
-            self.port.base.deregister(sub);
+            link.connect(commands, self.port.out.cmd.publisher_id(), peer);
+            self.port.base.release(sub);
         }
     }
 
@@ -281,23 +267,17 @@ fjr_ros::dds_node_port!(DdsController, base {
 
 impl ControllerPort for DdsController {
     fn take_state(&mut self) -> Option<StateMsg> {
-        let Some(intra) = &self.intra else {
-            return self.inputs.take();
-        };
-        if let Some(s) = intra.states.take() {
-            return Some(StateMsg::Dynamic(s));
+        match (&self.intra, &self.inputs) {
+            // Only with dynamic_joint_states (ControllerNode::intra_states).
+            (Some(link), Inputs::Dynamic(s)) => link.take(|| received(s)).map(StateMsg::Dynamic),
+            _ => self.inputs.take(),
         }
-        // The in-process plant's states came through the inbox: drop their DDS copies.
-        std::iter::from_fn(|| self.inputs.take()).find(|s| match (s, intra.peer) {
-            (StateMsg::Dynamic(r), Some(p)) => r.publisher != p,
-            _ => true,
-        })
     }
 
     fn publish_command(&mut self, stamp: Time, tau: &Vector2<f64>) {
         let msg = torque_command(stamp, tau);
-        if let Some(out) = self.intra.as_ref().and_then(|i| i.commands.as_ref()) {
-            out.send(Received::ok(msg.clone(), out.from()));
+        if let Some(link) = &self.intra {
+            link.send(&msg);
         }
         self.out.cmd.publish(msg);
         // The command is the answer; what follows (the state, the mode, ros2_control) is for users.

@@ -10,7 +10,7 @@ use fjr_core::params::ParamSet;
 use fjr_msgs::convert::{dynamic_joint_state, PlantState};
 use fjr_msgs::{DynamicJointState, JointState, Time, WrenchStamped};
 use fjr_ros::catalogue;
-use fjr_ros::intra::{Inbox, Outbox};
+use fjr_ros::intra::{Link, Outbox};
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::port::Received;
 use fjr_ros::realtime::Realtime;
@@ -41,21 +41,12 @@ struct Outputs {
 
 fjr_ros::repair_fields!(Outputs { dynamic });
 
-/// The in-process side of the control stream ([`fjr_ros::intra`]): commands from a controller in
-/// this process, and states to it.
-struct Intra {
-    commands: Inbox<Received<JointState>>,
-    /// Set once connected ([`PlantNode::connect_intra`]).
-    states: Option<Outbox<Received<DynamicJointState>>>,
-    /// The in-process controller's DDS identity: the DDS copies of its commands are dropped.
-    peer: Option<u128>,
-}
-
 /// The plant's DDS port. Its endpoints are declared before the base, which holds the DDS node:
 /// fields drop in order, and endpoints must go first.
 struct DdsPlant {
     out: Outputs,
-    intra: Option<Intra>,
+    /// Commands from a controller in this process, states to it ([`fjr_ros::intra`]).
+    intra: Option<Link<JointState, DynamicJointState>>,
     clock_follower: Option<ClockFollower>,
     torque_sub: Subscription<JointState>,
     wrench_sub: Subscription<WrenchStamped>,
@@ -138,11 +129,7 @@ impl PlantNode {
     /// where the loop cannot wait on it. Connect the states with [`PlantNode::connect_intra`].
     pub fn intra_commands(&mut self) -> Option<Outbox<Received<JointState>>> {
         let (commands, outbox) = self.port.base.inbox(2)?;
-        self.port.intra = Some(Intra {
-            commands,
-            states: None,
-            peer: None,
-        });
+        self.port.intra = Some(Link::new(commands));
         Some(outbox)
     }
 
@@ -156,10 +143,9 @@ impl PlantNode {
     /// their DDS copies are dropped, and no longer wake the loop. Commands of any other publisher
     /// still come over DDS.
     pub fn connect_intra(&mut self, states: Outbox<Received<DynamicJointState>>, peer: u128) {
-        if let Some(intra) = self.port.intra.as_mut() {
-            intra.states = Some(states.with_sender(self.port.out.dynamic.publisher_id()));
-            intra.peer = Some(peer);
-            self.port.base.deregister(&mut self.port.torque_sub);
+        if let Some(link) = self.port.intra.as_mut() {
+            link.connect(states, self.port.out.dynamic.publisher_id(), peer);
+            self.port.base.release(&mut self.port.torque_sub);
         }
     }
 
@@ -200,14 +186,10 @@ fjr_ros::dds_node_port!(DdsPlant, base {
 
 impl PlantPort for DdsPlant {
     fn take_command(&mut self) -> Option<Received<JointState>> {
-        let Some(intra) = &self.intra else {
-            return received(&self.torque_sub);
-        };
-        if let Some(c) = intra.commands.take() {
-            return Some(c);
+        match &self.intra {
+            Some(link) => link.take(|| received(&self.torque_sub)),
+            None => received(&self.torque_sub),
         }
-        // The in-process controller's commands came through the inbox: drop their DDS copies.
-        std::iter::from_fn(|| received(&self.torque_sub)).find(|c| intra.peer != Some(c.publisher))
     }
 
     fn take_wrench(&mut self) -> Option<Received<WrenchStamped>> {
@@ -237,8 +219,8 @@ impl PlantPort for DdsPlant {
         users: bool,
     ) -> Option<u64> {
         let msg = dynamic_joint_state(stamp, state);
-        if let Some(out) = self.intra.as_ref().and_then(|i| i.states.as_ref()) {
-            out.send(Received::ok(msg.clone(), out.from()));
+        if let Some(link) = &self.intra {
+            link.send(&msg);
         }
         self.out.dynamic.publish(msg);
         self.users.send(stamp, *state, in_order, users)

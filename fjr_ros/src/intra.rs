@@ -10,6 +10,7 @@
 //! node drops the DDS copies of its in-process peer's samples (same writer), so nothing is taken
 //! twice.
 
+use crate::port::Received;
 use std::collections::VecDeque;
 use std::sync::{Arc, Mutex};
 
@@ -85,6 +86,48 @@ pub fn channel<T>(waker: mio::Waker) -> (Inbox<T>, Outbox<T>) {
             from: 0,
         },
     )
+}
+
+/// One node's end of the in-process control stream: the inbox of what its peer sends (`In`) and,
+/// once connected, the outbox of what it sends the peer (`Out`).
+pub struct Link<In, Out> {
+    inbox: Inbox<Received<In>>,
+    outbox: Option<Outbox<Received<Out>>>,
+    /// The peer's DDS publisher identity: the DDS copies of its samples are dropped.
+    peer: Option<u128>,
+}
+
+impl<In, Out: Clone> Link<In, Out> {
+    /// Receiving on `inbox`; nothing sent, and every DDS sample kept, until [`Link::connect`].
+    pub fn new(inbox: Inbox<Received<In>>) -> Self {
+        Self {
+            inbox,
+            outbox: None,
+            peer: None,
+        }
+    }
+
+    /// Sends through `outbox` as the publisher `own` (this node's DDS identity), and takes the
+    /// samples of the publisher `peer` from the inbox only.
+    pub fn connect(&mut self, outbox: Outbox<Received<Out>>, own: u128, peer: u128) {
+        self.outbox = Some(outbox.with_sender(own));
+        self.peer = Some(peer);
+    }
+
+    /// The next input: the inbox's oldest, else the next of `dds` that is not a DDS copy of the
+    /// peer's samples.
+    pub fn take(&self, mut dds: impl FnMut() -> Option<Received<In>>) -> Option<Received<In>> {
+        self.inbox
+            .take()
+            .or_else(|| std::iter::from_fn(&mut dds).find(|r| self.peer != Some(r.publisher)))
+    }
+
+    /// `msg` to the peer too, once connected (the node publishes it on DDS itself).
+    pub fn send(&self, msg: &Out) {
+        if let Some(out) = &self.outbox {
+            out.send(Received::ok(msg.clone(), out.from()));
+        }
+    }
 }
 
 #[cfg(test)]

@@ -118,9 +118,7 @@ impl<T: RosMessage + Serialize> ResilientPublisher<T> {
     /// Its publisher identity as a receiver sees it ([`crate::topics::publisher_of`]: the GUID
     /// prefix of the writer, the same after a repair).
     pub fn publisher_id(&self) -> u128 {
-        let mut b = [0u8; 16];
-        b[4..].copy_from_slice(&self.publisher.gid().as_bytes()[..12]);
-        u128::from_be_bytes(b)
+        topics::publisher_id(&self.publisher.gid())
     }
 
     /// Publishes `msg` without blocking; false when the sample was refused. A refusal by a full

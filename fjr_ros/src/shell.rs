@@ -275,7 +275,7 @@ impl DdsBase {
 
     /// Stops waking [`DdsBase::wait`] for `source` (its samples are still taken when the loop
     /// asks). For a subscription whose samples come in process instead ([`crate::intra`]).
-    pub fn deregister(&mut self, source: &mut impl mio::event::Source) {
+    pub fn release(&mut self, source: &mut impl mio::event::Source) {
         if let Ok(w) = &self.wait {
             w.release(source);
         }

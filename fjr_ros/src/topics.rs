@@ -110,7 +110,11 @@ pub fn subscription<T: RosMessage + DeserializeOwned + 'static>(
 /// bytes of the ROS gid). A node that replaces its writer (`ResilientPublisher`, after a stuck
 /// reader) stays the same publisher; another process is another one.
 pub fn publisher_of(info: &ros2_client::MessageInfo) -> u128 {
-    let gid = info.publisher_gid();
+    publisher_id(&info.publisher_gid())
+}
+
+/// The publisher identity of the writer with ROS gid `gid` (see [`publisher_of`]).
+pub fn publisher_id(gid: &ros2_client::Gid) -> u128 {
     let mut b = [0u8; 16];
     b[4..].copy_from_slice(&gid.as_bytes()[..12]);
     u128::from_be_bytes(b)
