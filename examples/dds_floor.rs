@@ -26,12 +26,14 @@ mod round_trips;
 
 use fjr_msgs::{Header, JointState, Time};
 use fjr_ros::context::{control_qos, create_context, state_qos};
+use fjr_ros::names::to_ros2_name;
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::realtime::Realtime;
 use fjr_ros::ros_args::RosArgs;
-use fjr_ros::topics::{publisher_abs, subscription_abs};
+use fjr_ros::topics::message_type_name;
 use fjr_ros::wait::ReadyWait;
-use ros2_client::{Context, Node, NodeOptions, Publisher, Subscription};
+use ros2_client::dds::{Context, Node, Publisher, Subscription};
+use ros2_client::NodeOptions;
 use round_trips::{cpu_json, process_cpu_seconds, RoundTrips};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -104,8 +106,12 @@ struct Ends {
 fn ends(ctx: &Context, name: &str, out: &str, inp: &str) -> anyhow::Result<Ends> {
     let id = NodeIdentity::from_args(&RosArgs::default(), name, "/")?;
     let mut node = ctx.new_node(id.node_name()?, NodeOptions::new().enable_rosout(false))?;
-    let tx = publisher_abs(&mut node, out, &state_qos())?;
-    let rx = subscription_abs(&mut node, inp, &control_qos())?;
+    // ros2-client's DDS endpoints as they are: nothing of fjr on the path.
+    let ty = || message_type_name::<JointState>();
+    let out = node.create_topic(&to_ros2_name(out)?, ty(), &state_qos())?;
+    let inp = node.create_topic(&to_ros2_name(inp)?, ty(), &control_qos())?;
+    let tx = node.create_publisher(&out, Some(state_qos()))?;
+    let rx = node.create_subscription(&inp, Some(control_qos()))?;
     Ok(Ends {
         _node: node,
         tx,

@@ -13,11 +13,14 @@ use fjr_msgs::convert::mode_from_str;
 use fjr_msgs::StringMsg;
 use fjr_plant_node::node::{PlantNode, PlantSummary};
 use fjr_ros::catalogue;
-use fjr_ros::context::{create_node_context, ContextError, ToolNode, ToolNodeError};
+use fjr_ros::context::{
+    create_mw_context_on, create_node_context, ContextError, ToolNode, ToolNodeError,
+};
+use fjr_ros::mw::Middleware;
+use fjr_ros::mw::Subscription;
 use fjr_ros::names::{NameError, NodeIdentity};
 use fjr_ros::ros_args::RosArgs;
 use fjr_ros::topics::TopicError;
-use ros2_client::Subscription;
 use std::error::Error;
 use std::path::PathBuf;
 use std::sync::mpsc::Receiver;
@@ -244,14 +247,19 @@ pub async fn launch_observed(
         &opts.namespace,
         secured.then_some(MONITOR_ENCLAVE),
     )?;
-    // Unsecured: one participant for the three nodes. Secured: one each (see PLANT_ENCLAVE).
+    // DDS unsecured: one participant for the three nodes. Secured: one each (see PLANT_ENCLAVE).
+    // Zenoh: a session each, as separate processes have, so the control stream goes from peer to
+    // peer over the loopback (nodes of one session would hand samples over inside it).
+    let middleware = monitor.tool.context.middleware();
     let node_context = |node: &'static str, enclave: &str| -> Result<_, LaunchError> {
-        if secured {
-            create_node_context(opts.domain, Some(enclave), node)
+        match middleware {
+            Middleware::Dds if secured => create_node_context(opts.domain, Some(enclave), node)
+                .map(|(c, _)| c.into())
+                .map_err(|source| LaunchError::Context { node, source }),
+            Middleware::Dds => Ok(monitor.tool.context.clone()),
+            Middleware::Zenoh => create_mw_context_on(middleware, opts.domain, None, node)
                 .map(|(c, _)| c)
-                .map_err(|source| LaunchError::Context { node, source })
-        } else {
-            Ok(monitor.tool.context.clone())
+                .map_err(|source| LaunchError::Context { node, source }),
         }
     };
     let ctrl_ctx = node_context(CONTROLLER_NODE, CONTROLLER_ENCLAVE)?;

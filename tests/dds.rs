@@ -45,7 +45,7 @@ fn runtime() -> tokio::runtime::Runtime {
 }
 
 /// A helper node of the test itself (a user's script, a fake peer), in the root namespace.
-fn side_node(ctx: &ros2_client::Context, name: &str) -> (NodeIdentity, ros2_client::Node) {
+fn side_node(ctx: &fjr_ros::mw::Context, name: &str) -> (NodeIdentity, fjr_ros::mw::Node) {
     let id = NodeIdentity::from_args(&RosArgs::default(), name, "/").unwrap();
     let node = ctx
         .new_node(
@@ -72,7 +72,10 @@ where
     let p = resolve(o).unwrap();
     let rt = runtime();
     rt.block_on(async {
-        let ctx = fjr_ros::context::create_context_in_domain(o.domain.unwrap()).unwrap();
+        let ctx: fjr_ros::mw::Context =
+            fjr_ros::context::create_context_in_domain(o.domain.unwrap())
+                .unwrap()
+                .into();
         let (id, mut node) = side_node(&ctx, name);
         let sub = topics::subscription::<M>(&mut node, &id, topic, &state_qos()).unwrap();
         let collector = tokio::spawn(async move {
@@ -273,7 +276,9 @@ fn wrench_injected_by_a_third_node_causes_the_transition() {
     let r = rt.block_on(async {
         // A third node, like a user's script: it follows /clock and pushes the tip with 3 N from
         // t = 4 s to 5 s of simulated time.
-        let ctx = fjr_ros::context::create_context_in_domain(iso.domain).unwrap();
+        let ctx: fjr_ros::mw::Context = fjr_ros::context::create_context_in_domain(iso.domain)
+            .unwrap()
+            .into();
         let (id, mut node) = side_node(&ctx, "pusher");
         let clock = topics::subscription::<Clock>(&mut node, &id, "/clock", &clock_qos()).unwrap();
         let push =
@@ -344,7 +349,9 @@ fn plant_with_use_sim_time_follows_an_external_clock() {
     let (r, published) = rt.block_on(async {
         // An external clock (as Gazebo or `ros2 bag play --clock` would be) starting at 100 s and
         // advancing in 10 ms ticks.
-        let ctx = fjr_ros::context::create_context_in_domain(iso.domain).unwrap();
+        let ctx: fjr_ros::mw::Context = fjr_ros::context::create_context_in_domain(iso.domain)
+            .unwrap()
+            .into();
         let (id, mut node) = side_node(&ctx, "external_clock");
         let mut clock = fjr_ros::sim_clock::ClockPublisher::new(&mut node, &id).unwrap();
         let (stop_tx, mut stop_rx) = watch::channel(false);
@@ -389,7 +396,7 @@ fn plant_with_use_sim_time_follows_an_external_clock() {
 
 /// Waits (with a deadline) until the plant's /diagnostics message satisfies `pred`.
 async fn wait_for_plant_diag(
-    sub: &ros2_client::Subscription<fjr_msgs::DiagnosticArray>,
+    sub: &fjr_ros::mw::Subscription<fjr_msgs::DiagnosticArray>,
     what: &str,
     pred: impl Fn(&fjr_msgs::DiagnosticStatus) -> bool,
 ) -> fjr_msgs::DiagnosticStatus {
@@ -433,7 +440,9 @@ fn plant_watchdog_brakes_when_the_controller_dies_and_recovers_when_it_returns()
     rt.block_on(async {
         use fjr_controller_node::node::ControllerNode;
         use fjr_plant_node::node::PlantNode;
-        let ctx = fjr_ros::context::create_context_in_domain(iso.domain).unwrap();
+        let ctx: fjr_ros::mw::Context = fjr_ros::context::create_context_in_domain(iso.domain)
+            .unwrap()
+            .into();
         let id = |n: &str| NodeIdentity::from_args(&RosArgs::default(), n, "/").unwrap();
         let (_, mut obs) = side_node(&ctx, "observer");
         let diag = topics::subscription::<fjr_msgs::DiagnosticArray>(
@@ -512,7 +521,9 @@ fn bad_torque_commands_are_rejected_counted_and_never_integrated() {
     rt.block_on(async {
         use fjr_msgs::JointState;
         use fjr_plant_node::node::PlantNode;
-        let ctx = fjr_ros::context::create_context_in_domain(iso.domain).unwrap();
+        let ctx: fjr_ros::mw::Context = fjr_ros::context::create_context_in_domain(iso.domain)
+            .unwrap()
+            .into();
         let id = |n: &str| NodeIdentity::from_args(&RosArgs::default(), n, "/").unwrap();
         // The test plays the controller.
         let (_, mut me) = side_node(&ctx, "fake_controller");

@@ -96,3 +96,41 @@ fn bad_domain_id_is_refused() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("ROS_DOMAIN_ID"));
 }
+
+/// An RMW fjr does not speak is refused before anything is created, naming what it speaks; a bad
+/// Zenoh override is named too. Neither gets as far as a middleware (no network needed).
+#[test]
+fn unsupported_rmw_and_bad_zenoh_config_are_refused() {
+    let run = |env: &[(&str, &str)]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_fjr_controller_node"));
+        c.args(["--ros-args", "--params-file", "config/paper.yaml"])
+            .current_dir(root());
+        for (k, v) in env {
+            c.env(k, v);
+        }
+        let out = c.output().unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, err) = run(&[("RMW_IMPLEMENTATION", "rmw_connext_cpp")]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("RMW_IMPLEMENTATION='rmw_connext_cpp' is not supported"),
+        "{err}"
+    );
+    assert!(
+        err.contains("rmw_zenoh_cpp") && err.contains("rmw_fastrtps_cpp"),
+        "{err}"
+    );
+    let (code, err) = run(&[
+        ("RMW_IMPLEMENTATION", "rmw_zenoh_cpp"),
+        ("ZENOH_CONFIG_OVERRIDE", "connect/endpoints"),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("ZENOH_CONFIG_OVERRIDE: 'connect/endpoints' is not key=value"),
+        "{err}"
+    );
+}

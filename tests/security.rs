@@ -161,12 +161,13 @@ fn enrolled_node_without_torque_cmd_permission_cannot_command() {
         create_node_context_with(&env, Some(iso.domain), Some(OBSERVER), "observer").unwrap();
     assert!(matches!(s, Security::On { .. }), "{s:?}");
     let id = NodeIdentity::from_args(&RosArgs::default(), "fjr_observer", "/").unwrap();
-    let mut node = ctx
-        .new_node(
+    let mut node = fjr_ros::mw::Node::Dds(
+        ctx.new_node(
             id.node_name().unwrap(),
             ros2_client::NodeOptions::new().enable_rosout(false),
         )
-        .unwrap();
+        .unwrap(),
+    );
     // Granted: a reader of the states.
     fjr_ros::catalogue::JOINT_STATES
         .subscription(&mut node, &id)

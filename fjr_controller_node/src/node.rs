@@ -16,6 +16,7 @@ use fjr_msgs::convert::{controller_state, torque_command};
 use fjr_msgs::{DynamicJointState, Float64MultiArray, JointState, StringMsg, Time, WrenchStamped};
 use fjr_ros::catalogue;
 use fjr_ros::intra::{Link, Outbox};
+use fjr_ros::mw::{Context, Subscription};
 use fjr_ros::names::{NameError, NodeIdentity};
 use fjr_ros::port::Received;
 use fjr_ros::realtime::Realtime;
@@ -23,7 +24,6 @@ use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::sentinel::Watched;
 use fjr_ros::shell::{run_loop, DdsBase, NodeDecl, NodeShell};
 use fjr_ros::topics::received;
-use ros2_client::{Context, Subscription};
 use std::sync::mpsc::{channel, Receiver, Sender};
 use tokio::sync::watch;
 

@@ -11,6 +11,7 @@ use fjr_msgs::convert::{dynamic_joint_state, PlantState};
 use fjr_msgs::{DynamicJointState, JointState, Time, WrenchStamped};
 use fjr_ros::catalogue;
 use fjr_ros::intra::{Link, Outbox};
+use fjr_ros::mw::{Context, Subscription};
 use fjr_ros::names::NodeIdentity;
 use fjr_ros::port::Received;
 use fjr_ros::realtime::Realtime;
@@ -18,7 +19,6 @@ use fjr_ros::resilient::{PublisherHealth, ResilientPublisher};
 use fjr_ros::shell::{run_loop, DdsBase, NodeDecl, NodeShell};
 use fjr_ros::sim_clock::{ClockFollower, ClockPublisher};
 use fjr_ros::topics::received;
-use ros2_client::{Context, Subscription};
 use tokio::sync::watch;
 
 mod users;

@@ -5,7 +5,7 @@
 //! the wire type `M`, so publishing the wrong message on it does not compile:
 //!
 //! ```no_run
-//! # fn f(node: &mut ros2_client::Node, id: &fjr_ros::names::NodeIdentity) -> Result<(), fjr_ros::topics::TopicError> {
+//! # fn f(node: &mut fjr_ros::mw::Node, id: &fjr_ros::names::NodeIdentity) -> Result<(), fjr_ros::topics::TopicError> {
 //! use fjr_ros::catalogue;
 //! let states = catalogue::JOINT_STATES.resilient_publisher(node, id)?; // ResilientPublisher<JointState>
 //! let commands = catalogue::TORQUE_CMD.subscription(node, id)?;         // Subscription<JointState>
@@ -26,11 +26,12 @@
 use std::marker::PhantomData;
 use std::ops::Deref;
 
+use crate::mw::{Node, Publisher, Subscription};
 use fjr_msgs::{
     Clock, DiagnosticArray, DynamicJointState, Float64MultiArray, JointState, MessageDefinition,
     RosMessage, StringMsg, WrenchStamped,
 };
-use ros2_client::{qos::Durability, Node, Publisher, QosProfile, Subscription};
+use ros2_client::{qos::Durability, QosProfile};
 use serde::{de::DeserializeOwned, Serialize};
 
 use crate::{
@@ -125,7 +126,7 @@ pub enum MsgKind {
 }
 
 /// A wire type of an fjr topic: its [`MsgKind`], known at compile time.
-pub trait FjrMessage: RosMessage + Serialize + DeserializeOwned + 'static {
+pub trait FjrMessage: RosMessage + Serialize + DeserializeOwned + Send + 'static {
     /// Its kind.
     const KIND: MsgKind;
 }

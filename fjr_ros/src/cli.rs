@@ -18,7 +18,7 @@ use tokio::sync::watch;
 /// 2 before DDS starts); `run` builds the node on the context and runs it until the stop signal.
 pub fn run_node_main<Fut>(
     decl: &NodeDecl,
-    run: impl FnOnce(ros2_client::Context, NodeIdentity, ParamSet, watch::Receiver<bool>) -> Fut,
+    run: impl FnOnce(crate::mw::Context, NodeIdentity, ParamSet, watch::Receiver<bool>) -> Fut,
 ) -> ExitCode
 where
     Fut: Future<Output = anyhow::Result<()>>,
@@ -77,10 +77,10 @@ where
     // SROS2: the enclave from --enclave or ROS_SECURITY_ENCLAVE_OVERRIDE; under Enforce a missing
     // or invalid file stops the node here, before anything is published.
     let (ctx, scheduled) = realtime
-        .for_transport(|| crate::context::create_node_context(None, args.enclave.as_deref(), &fqn));
+        .for_transport(|| crate::context::create_mw_context(None, args.enclave.as_deref(), &fqn));
     if let Err(e) = scheduled {
         log::warn!(
-            "{fqn}: {}: DDS threads on normal scheduling ({e})",
+            "{fqn}: {}: middleware threads on normal scheduling ({e})",
             realtime.describe()
         );
     }
@@ -88,6 +88,9 @@ where
         Ok((c, security)) => {
             if let crate::security::Security::On { enclave, dir } = &security {
                 log::info!("{fqn}: SROS2 enclave {enclave} ({})", dir.display());
+            }
+            if c.middleware() != crate::mw::Middleware::Dds {
+                log::info!("{fqn}: on {} ({})", c.middleware(), crate::rmw::ZENOH_RMW);
             }
             c
         }

@@ -1,4 +1,4 @@
-//! Creating a `ros2_client::Context` the ROS way, and the QoS profiles fjr uses.
+//! Creating a `ros2_client::dds::Context` the ROS way, and the QoS profiles fjr uses.
 //!
 //! ros2-client's `Context::new()` always joins DDS domain 0 and ignores `ROS_DOMAIN_ID`;
 //! [`create_context`] reads the variable like rcl does. [`ToolNode`] is the context and node of a
@@ -11,9 +11,10 @@
 
 use crate::names::{NodeIdentity, ResolveError};
 use crate::security::{Security, SecurityEnv, SecurityError};
+use ros2_client::dds::{Context, ContextOptions};
 use ros2_client::{
     qos::{Durability, History, WhenFull},
-    Context, ContextOptions, Node, NodeCreateError, NodeOptions, QosProfile,
+    NodeOptions, QosProfile,
 };
 
 /// The environment variable that selects the DDS domain.
@@ -39,6 +40,16 @@ pub enum ContextError {
         /// Cause.
         source: ros2_client::CreateError,
     },
+    /// `RMW_IMPLEMENTATION`, or the Zenoh session's configuration.
+    #[error(transparent)]
+    Rmw(#[from] crate::rmw::RmwError),
+    /// `ROS_SECURITY_ENABLE=true` with `RMW_IMPLEMENTATION=rmw_zenoh_cpp`.
+    #[error(
+        "ROS_SECURITY_ENABLE=true: fjr's SROS2 is DDS Security, and rmw_zenoh secures the session \
+         with Zenoh's TLS and access control instead (configure those through \
+         ZENOH_SESSION_CONFIG_URI, and unset ROS_SECURITY_ENABLE), or use a DDS RMW"
+    )]
+    SecurityOverZenoh,
     /// SROS2: the enclave's files are missing (under Enforce) or invalid.
     #[error("SROS2: {0}")]
     Security(#[from] SecurityError),
@@ -57,10 +68,49 @@ pub enum ContextError {
 }
 
 impl ContextError {
-    /// Whether this is the user's configuration (the domain id, the SROS2 files), not a failure
-    /// of the middleware: the binaries exit 2 for it.
+    /// Whether this is the user's configuration (the domain id, the RMW choice, the SROS2 or
+    /// Zenoh files), not a failure of the middleware: the binaries exit 2 for it.
     pub fn is_bad_config(&self) -> bool {
-        !matches!(self, ContextError::Dds { .. })
+        !matches!(
+            self,
+            ContextError::Dds { .. } | ContextError::Rmw(crate::rmw::RmwError::ZenohOpen { .. })
+        )
+    }
+}
+
+/// The context of a node on the middleware `RMW_IMPLEMENTATION` selects ([`crate::rmw`]), as
+/// [`create_node_context`] makes it on DDS. SROS2 is a DDS feature here: asked for over Zenoh
+/// (`ROS_SECURITY_ENABLE=true`), it is refused rather than silently dropped.
+pub fn create_mw_context(
+    domain: Option<u16>,
+    enclave: Option<&str>,
+    who: &str,
+) -> Result<(crate::mw::Context, Security), ContextError> {
+    create_mw_context_on(crate::rmw::middleware_from_env()?, domain, enclave, who)
+}
+
+/// [`create_mw_context`] on `middleware`.
+pub fn create_mw_context_on(
+    middleware: crate::mw::Middleware,
+    domain: Option<u16>,
+    enclave: Option<&str>,
+    who: &str,
+) -> Result<(crate::mw::Context, Security), ContextError> {
+    match middleware {
+        crate::mw::Middleware::Dds => {
+            create_node_context(domain, enclave, who).map(|(c, s)| (c.into(), s))
+        }
+        crate::mw::Middleware::Zenoh => {
+            if SecurityEnv::from_env().enable {
+                return Err(ContextError::SecurityOverZenoh);
+            }
+            let domain_id = match domain {
+                Some(d) => d,
+                None => domain_id_from_env()?,
+            };
+            let ctx = crate::rmw::create_zenoh_context(domain_id, who)?;
+            Ok((crate::mw::Context::Zenoh(ctx), Security::Off))
+        }
     }
 }
 
@@ -179,12 +229,12 @@ pub enum ToolNodeError {
     #[error(transparent)]
     Name(#[from] ResolveError),
     /// ros2-client could not create the node.
-    #[error("creating the node {node}")]
+    #[error("creating the node {node}: {reason}")]
     Create {
         /// The node's fully qualified name.
         node: String,
         /// Cause.
-        source: NodeCreateError,
+        reason: String,
     },
 }
 
@@ -196,14 +246,15 @@ pub enum ToolNodeError {
 /// shutdown errors); endpoints made from the node must be dropped before it.
 pub struct ToolNode {
     /// The node.
-    pub node: Node,
-    /// Its context (clone it for other nodes in the same participant).
-    pub context: Context,
+    pub node: crate::mw::Node,
+    /// Its context (clone it for other nodes in the same participant or session).
+    pub context: crate::mw::Context,
 }
 
 impl ToolNode {
-    /// Creates the context ([`create_node_context`]: secured as the `ROS_SECURITY_*` variables
-    /// say, in the enclave `/` or `ROS_SECURITY_ENCLAVE_OVERRIDE`) and the node `id` in it.
+    /// Creates the context on the middleware `RMW_IMPLEMENTATION` selects ([`create_mw_context`]:
+    /// on DDS secured as the `ROS_SECURITY_*` variables say, in the enclave `/` or
+    /// `ROS_SECURITY_ENCLAVE_OVERRIDE`) and the node `id` in it.
     pub fn new(domain: Option<u16>, id: &NodeIdentity) -> Result<Self, ToolNodeError> {
         Self::new_in_enclave(domain, id, None)
     }
@@ -214,12 +265,12 @@ impl ToolNode {
         id: &NodeIdentity,
         enclave: Option<&str>,
     ) -> Result<Self, ToolNodeError> {
-        let (context, _) = create_node_context(domain, enclave, &id.fully_qualified_name())?;
+        let (context, _) = create_mw_context(domain, enclave, &id.fully_qualified_name())?;
         let node = context
             .new_node(id.node_name()?, NodeOptions::new().enable_rosout(false))
-            .map_err(|source| ToolNodeError::Create {
+            .map_err(|reason| ToolNodeError::Create {
                 node: id.fully_qualified_name(),
-                source,
+                reason,
             })?;
         Ok(Self { node, context })
     }

@@ -4,6 +4,8 @@
 //! |---|---|
 //! | [`ros_args`] | `--ros-args` parsing: `-p`, `--params-file`, `-r` incl. `__node`/`__ns` |
 //! | [`names`] | name validation, topic expansion (`~`, `{node}`) and rcl-style remapping |
+//! | [`rmw`] | the middleware from `RMW_IMPLEMENTATION` (DDS or Zenoh), the Zenoh session as rmw_zenoh configures it |
+//! | [`mw`] | a context, node, publisher and subscription on either middleware |
 //! | [`context`] | a `Context` honouring `ROS_DOMAIN_ID`; a tool's own node ([`context::ToolNode`]); the QoS profiles fjr uses |
 //! | [`topics`] | typed publishers/subscriptions from a ROS name and a [`fjr_msgs::RosMessage`] |
 //! | [`catalogue`] | every fjr topic once: name, type, QoS (latched or not), publishers; typed endpoint helpers |
@@ -32,7 +34,7 @@
 //! let args = RosArgs::from_env()?;                        // user_args go to clap
 //! let id = NodeIdentity::from_args(&args, DECL.name, "/")?;
 //! let params = DECL.resolve(&args, &id)?;                 // params files, then -p; checked
-//! let ctx = context::create_context()?;                   // ROS_DOMAIN_ID
+//! let ctx = context::create_context()?.into();            // ROS_DOMAIN_ID (DDS)
 //! let mut shell = NodeShell::new(&ctx, &DECL, id, params)?; // node, parameter services, /diagnostics
 //! let mut js = shell.publisher(&fjr_ros::catalogue::JOINT_STATES)?; // name, type, QoS
 //! shell.start();                                          // parameter services answer from here
@@ -49,6 +51,7 @@ pub mod context;
 pub mod intra;
 pub mod isolation;
 pub mod logging;
+pub mod mw;
 pub mod names;
 pub mod node_params;
 pub mod param_server;
@@ -56,6 +59,7 @@ pub mod params_bridge;
 pub mod port;
 pub mod realtime;
 pub mod resilient;
+pub mod rmw;
 pub mod ros_args;
 pub mod security;
 pub mod sentinel;

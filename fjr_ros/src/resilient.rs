@@ -17,10 +17,11 @@
 //! window: healthy readers match it within milliseconds and lose only the samples of the stall; a
 //! reader that is still stuck can block the new writer only after another full window.
 
+/// The node type [`Repair`] takes (re-exported for [`repair_fields!`]).
+pub use crate::mw::Node;
+use crate::mw::Publisher;
 use fjr_msgs::RosMessage;
-/// The DDS node type [`Repair`] takes (re-exported for [`repair_fields!`]).
-pub use ros2_client::Node;
-use ros2_client::{qos::Durability, Publisher, QosProfile, WriteError};
+use ros2_client::{qos::Durability, QosProfile, WriteError};
 use serde::Serialize;
 
 use crate::{

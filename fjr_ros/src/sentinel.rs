@@ -20,7 +20,7 @@
 use crate::logging::NodeLog;
 use crate::topics::message_type_name;
 use fjr_msgs::RosMessage;
-use ros2_client::Context;
+use ros2_client::dds::Context;
 use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;

@@ -15,6 +15,7 @@
 
 use crate::catalogue::{self, FjrMessage, Topic};
 use crate::logging::NodeLog;
+use crate::mw::{Context, Node, Subscription};
 use crate::names::NodeIdentity;
 use crate::node_params::{self, Check, LiveParams};
 use crate::param_server::{self, ParamServer, ParamStore, ServingHandle};
@@ -28,7 +29,6 @@ use crate::wait::ReadyWait;
 use anyhow::Context as _;
 use fjr_core::params::{ParamError, ParamSet, ParamSpec};
 use fjr_msgs::{DiagnosticArray, DiagnosticStatus, Header, Time};
-use ros2_client::{Context, Node, Subscription};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use tokio::sync::watch;
@@ -82,8 +82,19 @@ impl NodeShell {
         let (store, live, changes) = ParamStore::new(params, decl.check, log.name());
         let mut node = ctx
             .new_node(id.node_name()?, param_server::node_options())
+            .map_err(anyhow::Error::msg)
             .with_context(|| format!("creating the node {}", log.name()))?;
-        let param_server = Some(ParamServer::new(&mut node, store)?);
+        let param_server = match node.dds_mut() {
+            Some(dds) => Some(ParamServer::new(dds, store)?),
+            None => {
+                log.warn(format_args!(
+                    "parameters: no parameter services over {} yet (the parameters stay as \
+                     given at start)",
+                    node.middleware()
+                ));
+                None
+            }
+        };
         Ok(Self {
             serving: None,
             param_server,
@@ -236,13 +247,16 @@ impl DdsBase {
         what: &str,
         realtime: Realtime,
     ) -> Self {
-        let sentinel = Sentinel::spawn(ctx, watched, shell.log().clone())
-            .map_err(|e| {
-                shell.log().warn(format_args!(
-                    "not watching the {what} for publishers of another type ({e})"
-                ))
-            })
-            .ok();
+        // The sentinel reads RustDDS's discovery.
+        let sentinel = ctx.dds().and_then(|ctx| {
+            Sentinel::spawn(ctx, watched, shell.log().clone())
+                .map_err(|e| {
+                    shell.log().warn(format_args!(
+                        "not watching the {what} for publishers of another type ({e})"
+                    ))
+                })
+                .ok()
+        });
         Self {
             sentinel,
             wait: ReadyWait::new().map_err(|e| e.to_string()),
@@ -265,9 +279,13 @@ impl DdsBase {
 
     /// Wakes [`DdsBase::wait`] for `source`'s samples. If that fails the loop takes its inputs at
     /// its deadlines (logged once).
-    pub fn register(&mut self, source: &mut impl mio::event::Source, index: usize) {
+    pub fn register<M: serde::de::DeserializeOwned + Send + 'static>(
+        &mut self,
+        source: &mut Subscription<M>,
+        index: usize,
+    ) {
         if let Ok(w) = &mut self.wait {
-            if let Err(e) = w.register(source, index) {
+            if let Err(e) = source.register(w, index, &index.to_string()) {
                 self.wait = Err(e.to_string());
             }
         }
@@ -275,9 +293,12 @@ impl DdsBase {
 
     /// Stops waking [`DdsBase::wait`] for `source` (its samples are still taken when the loop
     /// asks). For a subscription whose samples come in process instead ([`crate::intra`]).
-    pub fn release(&mut self, source: &mut impl mio::event::Source) {
+    pub fn release<M: serde::de::DeserializeOwned + Send + 'static>(
+        &mut self,
+        source: &mut Subscription<M>,
+    ) {
         if let Ok(w) = &self.wait {
-            w.release(source);
+            source.release(w);
         }
     }
 

@@ -6,8 +6,8 @@
 //! the real type; a node that follows simulated time takes its time from [`ClockFollower`]
 //! instead of `Node::time_now()`.
 
+use crate::mw::{Node, Subscription};
 use fjr_msgs::{Clock, Time};
-use ros2_client::{Node, Subscription};
 
 use crate::{
     catalogue,

@@ -5,8 +5,9 @@
 //! [`RosMessage`] and the topic name through [`NodeIdentity`] (expansion + remapping), so a node
 //! never hard-codes a DDS type string or skips remapping.
 
+use crate::mw::{Node, Publisher, Subscription};
 use fjr_msgs::RosMessage;
-use ros2_client::{MessageTypeName, Node, Publisher, QosProfile, Subscription};
+use ros2_client::{MessageTypeName, QosProfile};
 use serde::{de::DeserializeOwned, Serialize};
 
 use crate::names::{NodeIdentity, ResolveError};
@@ -36,30 +37,14 @@ pub fn message_type_name<T: RosMessage>() -> MessageTypeName {
     MessageTypeName::new(T::PACKAGE, T::NAME)
 }
 
-fn topic_for<T: RosMessage>(
-    node: &Node,
-    abs: &str,
-    qos: &QosProfile,
-    what: &'static str,
-) -> Result<ros2_client::dds::rustdds::Topic, TopicError> {
-    let name = crate::names::to_ros2_name(abs)?;
-    node.create_topic(&name, message_type_name::<T>(), qos)
-        .map_err(|source| TopicError::Dds {
-            what,
-            topic: abs.to_owned(),
-            ty: T::ros_type_name(),
-            source,
-        })
-}
-
 /// A publisher of `T` on the absolute topic `abs` (already resolved) with `qos`.
 pub fn publisher_abs<T: RosMessage + Serialize>(
     node: &mut Node,
     abs: &str,
     qos: &QosProfile,
 ) -> Result<Publisher<T>, TopicError> {
-    let topic = topic_for::<T>(node, abs, qos, "publisher")?;
-    node.create_publisher(&topic, Some(qos.clone()))
+    let name = crate::names::to_ros2_name(abs)?;
+    node.create_publisher(&name, message_type_name::<T>(), qos)
         .map_err(|source| TopicError::Dds {
             what: "publisher",
             topic: abs.to_owned(),
@@ -69,13 +54,13 @@ pub fn publisher_abs<T: RosMessage + Serialize>(
 }
 
 /// A subscription to `T` on the absolute topic `abs` (already resolved) with `qos`.
-pub fn subscription_abs<T: RosMessage + DeserializeOwned + 'static>(
+pub fn subscription_abs<T: RosMessage + DeserializeOwned + Send + 'static>(
     node: &mut Node,
     abs: &str,
     qos: &QosProfile,
 ) -> Result<Subscription<T>, TopicError> {
-    let topic = topic_for::<T>(node, abs, qos, "subscription")?;
-    node.create_subscription(&topic, Some(qos.clone()))
+    let name = crate::names::to_ros2_name(abs)?;
+    node.create_subscription(&name, message_type_name::<T>(), qos)
         .map_err(|source| TopicError::Dds {
             what: "subscription",
             topic: abs.to_owned(),
@@ -96,7 +81,7 @@ pub fn publisher<T: RosMessage + Serialize>(
 }
 
 /// A subscription to `T` on `topic` as resolved for `id`.
-pub fn subscription<T: RosMessage + DeserializeOwned + 'static>(
+pub fn subscription<T: RosMessage + DeserializeOwned + Send + 'static>(
     node: &mut Node,
     id: &NodeIdentity,
     topic: &str,
@@ -132,7 +117,7 @@ pub fn accept<M, T, E: std::fmt::Display>(
 
 /// Takes the next pending message of `sub` without blocking, converted as [`accept`] gives it;
 /// None when there is none.
-pub fn take_one<M: 'static + DeserializeOwned, T, E: std::fmt::Display>(
+pub fn take_one<M: 'static + DeserializeOwned + Send, T, E: std::fmt::Display>(
     sub: &Subscription<M>,
     convert: impl FnOnce(&M) -> Result<T, E>,
 ) -> Option<Result<T, String>> {
@@ -145,7 +130,7 @@ pub fn take_one<M: 'static + DeserializeOwned, T, E: std::fmt::Display>(
 
 /// Takes every pending message of `sub` without blocking and hands each to `on`, as [`accept`]
 /// gives it. A loop that must never wait drains its inputs this way once per period.
-pub fn take_all<M: 'static + DeserializeOwned, T, E: std::fmt::Display>(
+pub fn take_all<M: 'static + DeserializeOwned + Send, T, E: std::fmt::Display>(
     sub: &Subscription<M>,
     convert: impl Fn(&M) -> Result<T, E>,
     mut on: impl FnMut(Result<T, String>),
@@ -157,7 +142,7 @@ pub fn take_all<M: 'static + DeserializeOwned, T, E: std::fmt::Display>(
 
 /// The next pending sample of `sub` as a loop's port hands it on: the message with its publisher
 /// ([`publisher_of`]), or why it could not be read; None when there is none.
-pub fn received<M: 'static + DeserializeOwned>(
+pub fn received<M: 'static + DeserializeOwned + Send>(
     sub: &Subscription<M>,
 ) -> Option<crate::port::Received<M>> {
     match sub.take() {

@@ -54,12 +54,13 @@ fn rclpy_wire_format() {
     let ctx = create_context_in_domain(iso.domain).unwrap();
     let args = RosArgs::parse(["test", "--ros-args", "-r", "__ns:=/fjr_wire"]).unwrap();
     let id = NodeIdentity::from_args(&args, "wire_rust", "/").unwrap();
-    let mut node = ctx
-        .new_node(
+    let mut node = fjr_ros::mw::Node::Dds(
+        ctx.new_node(
             id.node_name().unwrap(),
             ros2_client::NodeOptions::new().enable_rosout(false),
         )
-        .unwrap();
+        .unwrap(),
+    );
 
     let q = state_qos();
     let js_pub = topics::publisher::<JointState>(&mut node, &id, "joint_states", &q).unwrap();

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use common::*;
 use fjr_msgs::{DiagnosticArray, Float64MultiArray, JointState, StringMsg, WrenchStamped};
+use fjr_ros::mw::Subscription;
 use fjr_ros::{
     context::{create_context, create_context_in_domain, latched_qos, state_qos},
     names::NodeIdentity,
@@ -14,9 +15,9 @@ use fjr_ros::{
     sim_clock::{ClockFollower, ClockPublisher},
     topics,
 };
-use ros2_client::{NodeOptions, Subscription};
+use ros2_client::NodeOptions;
 
-fn take_within<T: serde::de::DeserializeOwned + 'static>(
+fn take_within<T: serde::de::DeserializeOwned + Send + 'static>(
     sub: &Subscription<T>,
     mut publish: impl FnMut(),
     timeout: Duration,
@@ -51,18 +52,22 @@ fn all_types_and_latch_between_two_contexts() {
     let ctx_b = create_context_in_domain(iso.domain).unwrap();
     let id_a = NodeIdentity::from_args(&args, "a", "/").unwrap();
     let id_b = NodeIdentity::from_args(&args, "b", "/").unwrap();
-    let mut a = ctx_a
-        .new_node(
-            id_a.node_name().unwrap(),
-            NodeOptions::new().enable_rosout(false),
-        )
-        .unwrap();
-    let mut b = ctx_b
-        .new_node(
-            id_b.node_name().unwrap(),
-            NodeOptions::new().enable_rosout(false),
-        )
-        .unwrap();
+    let mut a = fjr_ros::mw::Node::Dds(
+        ctx_a
+            .new_node(
+                id_a.node_name().unwrap(),
+                NodeOptions::new().enable_rosout(false),
+            )
+            .unwrap(),
+    );
+    let mut b = fjr_ros::mw::Node::Dds(
+        ctx_b
+            .new_node(
+                id_b.node_name().unwrap(),
+                NodeOptions::new().enable_rosout(false),
+            )
+            .unwrap(),
+    );
     let q = state_qos();
 
     // Latched first, subscriber created later.
@@ -133,28 +138,32 @@ fn ros_domain_id_is_honoured() {
 
     // Domains are separate: a subscriber in another domain hears nothing.
     let id = NodeIdentity::from_args(&RosArgs::default(), "p", "/").unwrap();
-    let mut p = ctx
-        .new_node(
+    let mut p = fjr_ros::mw::Node::Dds(
+        ctx.new_node(
             id.node_name().unwrap(),
             NodeOptions::new().enable_rosout(false),
         )
-        .unwrap();
+        .unwrap(),
+    );
     let other = create_context_in_domain(iso.second_domain()).unwrap();
     let id2 = NodeIdentity::from_args(&RosArgs::default(), "s", "/").unwrap();
-    let mut s = other
-        .new_node(
-            id2.node_name().unwrap(),
-            NodeOptions::new().enable_rosout(false),
-        )
-        .unwrap();
+    let mut s = fjr_ros::mw::Node::Dds(
+        other
+            .new_node(
+                id2.node_name().unwrap(),
+                NodeOptions::new().enable_rosout(false),
+            )
+            .unwrap(),
+    );
     let same = create_context_in_domain(iso.domain).unwrap();
     let id3 = NodeIdentity::from_args(&RosArgs::default(), "s3", "/").unwrap();
-    let mut s3 = same
-        .new_node(
+    let mut s3 = fjr_ros::mw::Node::Dds(
+        same.new_node(
             id3.node_name().unwrap(),
             NodeOptions::new().enable_rosout(false),
         )
-        .unwrap();
+        .unwrap(),
+    );
     let q = state_qos();
     let publ = topics::publisher::<StringMsg>(&mut p, &id, "/x", &q).unwrap();
     let sub_other = topics::subscription::<StringMsg>(&mut s, &id2, "/x", &q).unwrap();

@@ -56,18 +56,22 @@ fn secured_pair_exchanges_a_topic() {
     let args = RosArgs::parse(["t"]).unwrap();
     let id_a = NodeIdentity::from_args(&args, "fjr_plant_node", "/").unwrap();
     let id_b = NodeIdentity::from_args(&args, "fjr_controller_node", "/").unwrap();
-    let mut a = ctx_a
-        .new_node(
-            id_a.node_name().unwrap(),
-            NodeOptions::new().enable_rosout(false),
-        )
-        .unwrap();
-    let mut b = ctx_b
-        .new_node(
-            id_b.node_name().unwrap(),
-            NodeOptions::new().enable_rosout(false),
-        )
-        .unwrap();
+    let mut a = fjr_ros::mw::Node::Dds(
+        ctx_a
+            .new_node(
+                id_a.node_name().unwrap(),
+                NodeOptions::new().enable_rosout(false),
+            )
+            .unwrap(),
+    );
+    let mut b = fjr_ros::mw::Node::Dds(
+        ctx_b
+            .new_node(
+                id_b.node_name().unwrap(),
+                NodeOptions::new().enable_rosout(false),
+            )
+            .unwrap(),
+    );
     let q = state_qos();
     let p = topics::publisher::<JointState>(&mut a, &id_a, "joint_states", &q).unwrap();
     let s = topics::subscription::<JointState>(&mut b, &id_b, "joint_states", &q).unwrap();

@@ -4,12 +4,13 @@
 
 use fjr_ros::catalogue::{self, FjrMessage, KindVisitor};
 use fjr_ros::context::{ToolNode, ToolNodeError};
+use fjr_ros::mw::Node;
 use fjr_ros::names::{NameError, NodeIdentity};
 use fjr_ros::ros_args::RosArgs;
 use fjr_ros::topics::{self, TopicError};
 use futures::stream::{self, LocalBoxStream, StreamExt};
 use ros2_client::qos::History;
-use ros2_client::{Node, QosProfile};
+use ros2_client::QosProfile;
 use std::path::PathBuf;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use tokio::sync::watch;

@@ -37,6 +37,7 @@
 //! moves requests and answers.
 
 use futures::{FutureExt, StreamExt};
+use ros2_client::dds::{Node, Publisher, Server, ServiceMapping};
 use ros2_client::{
     parameters::raw,
     rcl_interfaces::{
@@ -45,8 +46,7 @@ use ros2_client::{
         ListParametersRequest, ListParametersResponse, SetParametersAtomicallyResponse,
         SetParametersRequest, SetParametersResponse,
     },
-    service::Server,
-    MessageTypeName, Name, Node, Publisher, QosProfile, ServiceMapping, ServiceTypeName,
+    MessageTypeName, Name, QosProfile, ServiceTypeName,
 };
 use tokio::sync::oneshot;
 

@@ -1,0 +1,317 @@
+//! The middleware a node runs on, chosen at start the ROS way (`RMW_IMPLEMENTATION`, see
+//! [`crate::rmw`]): RustDDS or Zenoh (rmw_zenoh's protocol), both through ros2-client, in one
+//! build.
+//!
+//! ros2-client's two backends are two sets of types (`ros2_client::dds::Node`,
+//! `ros2_client::zenoh::Node`, …) with the same shape. fjr's nodes hold these enums instead, so a
+//! node, its loop and its port are written once; what only one middleware has (DDS Security, the
+//! DDS discovery the sentinel reads, the parameter services on ros2-client's DDS services) asks for
+//! the DDS half by name ([`Node::dds_mut`]).
+//!
+//! A Zenoh subscription has no file descriptor for the loop's wait: [`Subscription::register`]
+//! gives it a forwarding thread that hands each sample on through an [`crate::intra`] inbox, whose
+//! waker is on the same wait as the DDS readers'.
+
+use crate::intra::{self, Inbox};
+use crate::wait::ReadyWait;
+use ros2_client::{
+    CreateError, MessageInfo, MessageTypeName, Name, NodeName, NodeOptions, QosProfile, ReadError,
+    ReadResult, WriteResult,
+};
+use serde::{de::DeserializeOwned, Serialize};
+use std::fmt;
+
+/// Which middleware.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Middleware {
+    /// RustDDS (interoperates with Fast DDS, Cyclone DDS, Connext: `rmw_fastrtps_cpp` and the
+    /// other DDS RMWs).
+    Dds,
+    /// Zenoh with rmw_zenoh's key expressions, liveliness tokens and attachments
+    /// (`rmw_zenoh_cpp`).
+    Zenoh,
+}
+
+impl Middleware {
+    /// Its name in logs and errors.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Middleware::Dds => "DDS",
+            Middleware::Zenoh => "Zenoh",
+        }
+    }
+}
+
+impl fmt::Display for Middleware {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A ROS 2 context on one middleware (cheap to clone: a shared handle).
+#[derive(Clone)]
+pub enum Context {
+    /// A RustDDS participant.
+    Dds(ros2_client::dds::Context),
+    /// A Zenoh session.
+    Zenoh(ros2_client::zenoh::Context),
+}
+
+impl From<ros2_client::dds::Context> for Context {
+    fn from(c: ros2_client::dds::Context) -> Self {
+        Context::Dds(c)
+    }
+}
+
+impl Context {
+    /// Its middleware.
+    pub fn middleware(&self) -> Middleware {
+        match self {
+            Context::Dds(_) => Middleware::Dds,
+            Context::Zenoh(_) => Middleware::Zenoh,
+        }
+    }
+
+    /// The DDS participant, when it is one.
+    pub fn dds(&self) -> Option<&ros2_client::dds::Context> {
+        match self {
+            Context::Dds(c) => Some(c),
+            Context::Zenoh(_) => None,
+        }
+    }
+
+    /// A node `name` with `options`.
+    pub fn new_node(&self, name: NodeName, options: NodeOptions) -> Result<Node, String> {
+        match self {
+            Context::Dds(c) => c
+                .new_node(name, options)
+                .map(Node::Dds)
+                .map_err(|e| e.to_string()),
+            Context::Zenoh(c) => c
+                .new_node(name, options)
+                .map(Node::Zenoh)
+                .map_err(|e| e.to_string()),
+        }
+    }
+}
+
+/// A ROS 2 node on one middleware.
+// A node is made once per node: the variants' sizes do not matter.
+#[allow(clippy::large_enum_variant)]
+pub enum Node {
+    /// On DDS.
+    Dds(ros2_client::dds::Node),
+    /// On Zenoh.
+    Zenoh(ros2_client::zenoh::Node),
+}
+
+impl Node {
+    /// Its middleware.
+    pub fn middleware(&self) -> Middleware {
+        match self {
+            Node::Dds(_) => Middleware::Dds,
+            Node::Zenoh(_) => Middleware::Zenoh,
+        }
+    }
+
+    /// The DDS node, when it is one.
+    pub fn dds_mut(&mut self) -> Option<&mut ros2_client::dds::Node> {
+        match self {
+            Node::Dds(n) => Some(n),
+            Node::Zenoh(_) => None,
+        }
+    }
+
+    /// A publisher of `M` on the absolute ROS name `name` of type `ty`, offering `qos`.
+    pub fn create_publisher<M: Serialize>(
+        &mut self,
+        name: &Name,
+        ty: MessageTypeName,
+        qos: &QosProfile,
+    ) -> Result<Publisher<M>, CreateError> {
+        match self {
+            Node::Dds(n) => {
+                let topic = n.create_topic(name, ty, qos)?;
+                n.create_publisher(&topic, Some(qos.clone()))
+                    .map(Publisher::Dds)
+            }
+            Node::Zenoh(n) => {
+                let topic = n.create_topic(name, ty, qos);
+                n.create_publisher(&topic, Some(qos.clone()))
+                    .map(Publisher::Zenoh)
+            }
+        }
+    }
+
+    /// A subscription to `M` on the absolute ROS name `name` of type `ty`, asking for `qos`.
+    pub fn create_subscription<M: DeserializeOwned + Send + 'static>(
+        &mut self,
+        name: &Name,
+        ty: MessageTypeName,
+        qos: &QosProfile,
+    ) -> Result<Subscription<M>, CreateError> {
+        match self {
+            Node::Dds(n) => {
+                let topic = n.create_topic(name, ty, qos)?;
+                n.create_subscription(&topic, Some(qos.clone()))
+                    .map(Subscription::Dds)
+            }
+            Node::Zenoh(n) => {
+                let topic = n.create_topic(name, ty, qos);
+                n.create_subscription(&topic, Some(qos.clone()))
+                    .map(|s| Subscription::Zenoh(ZenohReader::Direct(s)))
+            }
+        }
+    }
+}
+
+/// A publisher on one middleware.
+pub enum Publisher<M: Serialize> {
+    /// A DDS writer.
+    Dds(ros2_client::dds::Publisher<M>),
+    /// A Zenoh publisher.
+    Zenoh(ros2_client::zenoh::Publisher<M>),
+}
+
+impl<M: Serialize> Publisher<M> {
+    /// Publishes `msg` (without blocking on DDS with `WhenFull::Fail`, see
+    /// [`crate::context::state_qos`]).
+    pub fn publish(&self, msg: M) -> WriteResult<(), M> {
+        match self {
+            Publisher::Dds(p) => p.publish(msg),
+            Publisher::Zenoh(p) => p.publish(msg),
+        }
+    }
+
+    /// Its ROS gid, as receivers see it in their [`MessageInfo`].
+    pub fn gid(&self) -> ros2_client::Gid {
+        match self {
+            Publisher::Dds(p) => p.gid(),
+            Publisher::Zenoh(p) => p.gid(),
+        }
+    }
+}
+
+/// A subscription on one middleware.
+// Made once per topic: the variants' sizes do not matter.
+#[allow(clippy::large_enum_variant)]
+pub enum Subscription<M: DeserializeOwned> {
+    /// A DDS reader (a mio source of its own).
+    Dds(ros2_client::dds::Subscription<M>),
+    /// A Zenoh subscriber.
+    Zenoh(ZenohReader<M>),
+}
+
+/// A Zenoh subscription: read where it is, or handed on by a thread that wakes the loop.
+pub enum ZenohReader<M: DeserializeOwned> {
+    /// Taken from the subscriber's queue when the loop asks.
+    Direct(ros2_client::zenoh::Subscription<M>),
+    /// Each sample handed on by [`Forwarder`]'s thread, which wakes the loop's wait.
+    Forwarded(Forwarder<M>),
+    /// Its forwarding thread could not start: nothing more comes (logged by the caller).
+    Closed,
+}
+
+type Sample<M> = ReadResult<(M, MessageInfo)>;
+
+/// The thread that takes a Zenoh subscription's samples as they arrive and hands them to the
+/// loop's inbox, waking its wait. It ends, and the subscription with it, when this is dropped.
+pub struct Forwarder<M> {
+    inbox: Inbox<Sample<M>>,
+    stop: Option<futures::channel::oneshot::Sender<()>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl<M> Drop for Forwarder<M> {
+    fn drop(&mut self) {
+        if let Some(s) = self.stop.take() {
+            let _ = s.send(());
+        }
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+impl<M: DeserializeOwned + Send + 'static> Subscription<M> {
+    /// The next pending sample without blocking; `Ok(None)` when there is none.
+    pub fn take(&self) -> ReadResult<Option<(M, MessageInfo)>> {
+        match self {
+            Subscription::Dds(s) => s.take(),
+            Subscription::Zenoh(ZenohReader::Direct(s)) => s.try_take(),
+            Subscription::Zenoh(ZenohReader::Forwarded(f)) => f.inbox.take().transpose(),
+            Subscription::Zenoh(ZenohReader::Closed) => Err(ReadError::Closed),
+        }
+    }
+
+    /// The next sample, when it arrives. For a subscription no loop waits on ([`Subscription::register`]
+    /// hands a Zenoh one's samples to the loop instead: taking them here is refused).
+    pub async fn async_take(&self) -> ReadResult<(M, MessageInfo)> {
+        match self {
+            Subscription::Dds(s) => s.async_take().await,
+            Subscription::Zenoh(ZenohReader::Direct(s)) => s.async_take().await,
+            Subscription::Zenoh(ZenohReader::Forwarded(_)) => Err(ReadError::Internal {
+                reason: "a subscription the loop waits on is taken by the loop".into(),
+            }),
+            Subscription::Zenoh(ZenohReader::Closed) => Err(ReadError::Closed),
+        }
+    }
+
+    /// Wakes `wait` as `index` for each sample from now on. Over Zenoh this starts the forwarding
+    /// thread (named after `index`'s topic by the caller's `what`).
+    pub fn register(
+        &mut self,
+        wait: &mut ReadyWait,
+        index: usize,
+        what: &str,
+    ) -> std::io::Result<()> {
+        match self {
+            Subscription::Dds(s) => wait.register(s, index),
+            Subscription::Zenoh(z) => {
+                if !matches!(z, ZenohReader::Direct(_)) {
+                    return Ok(()); // already forwarded
+                }
+                // One waker per source. mio allows one per poll on some platforms; on Linux (epoll,
+                // where fjr's nodes run) each is an eventfd of its own.
+                let waker = wait.waker(index)?;
+                let ZenohReader::Direct(sub) = std::mem::replace(z, ZenohReader::Closed) else {
+                    return Ok(());
+                };
+                let (inbox, outbox) = intra::channel::<Sample<M>>(waker);
+                let (stop_tx, stop_rx) = futures::channel::oneshot::channel::<()>();
+                let thread = std::thread::Builder::new()
+                    .name(format!("fjr-zenoh-{what}"))
+                    .spawn(move || {
+                        use futures::FutureExt;
+                        let mut stop = stop_rx.fuse();
+                        loop {
+                            let next = futures::executor::block_on(async {
+                                futures::select! {
+                                    s = sub.async_take().fuse() => Some(s),
+                                    _ = stop => None,
+                                }
+                            });
+                            match next {
+                                None | Some(Err(ReadError::Closed)) => break,
+                                Some(s) => outbox.send(s),
+                            }
+                        }
+                    })?;
+                *z = ZenohReader::Forwarded(Forwarder {
+                    inbox,
+                    stop: Some(stop_tx),
+                    thread: Some(thread),
+                });
+                Ok(())
+            }
+        }
+    }
+
+    /// Stops waking `wait` for this subscription's samples (they are still taken when asked).
+    /// Over Zenoh the forwarding thread keeps handing them on.
+    pub fn release(&mut self, wait: &ReadyWait) {
+        if let Subscription::Dds(s) = self {
+            wait.release(s);
+        }
+    }
+}

@@ -1,0 +1,123 @@
+//! Both nodes over Zenoh (`RMW_IMPLEMENTATION=rmw_zenoh_cpp`), through a Zenoh router this test
+//! process runs (the zenoh crate in router mode, as `zenohd` runs it). Each test is in its own
+//! loopback-only network namespace (`fjr_ros::isolated!()`), so the router takes rmw_zenoh's
+//! default port and the nodes find it with the default session configuration, as a user's would.
+
+use fjr::launch::{launch, resolve, LaunchOptions, LaunchResult};
+use fjr_core::controller::Mode;
+use fjr_core::sim;
+use std::path::PathBuf;
+use tokio::sync::watch;
+use zenoh::Wait;
+
+/// A Zenoh router on `tcp/127.0.0.1:7447` (where rmw_zenoh's default session looks for one), and
+/// the environment of a user who chose rmw_zenoh. One per test process: tests that share a
+/// process (and a network namespace) share the router, and their domains keep them apart (the
+/// domain id is the first chunk of every key expression).
+fn zenoh_world() {
+    static ROUTER: std::sync::OnceLock<zenoh::Session> = std::sync::OnceLock::new();
+    ROUTER.get_or_init(|| {
+        let mut c = zenoh::Config::default();
+        for (k, v) in [
+            ("mode", r#""router""#),
+            ("listen/endpoints", r#"["tcp/127.0.0.1:7447"]"#),
+            ("scouting/multicast/enabled", "false"),
+        ] {
+            c.insert_json5(k, v).unwrap();
+        }
+        // Every test of this process sets the same value.
+        std::env::set_var("RMW_IMPLEMENTATION", "rmw_zenoh_cpp");
+        zenoh::open(c).wait().expect("a Zenoh router on 7447")
+    });
+}
+
+fn opts(duration: f64, domain: u16) -> LaunchOptions {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    LaunchOptions {
+        params_files: vec![root.join("config/paper.yaml")],
+        lockstep: true,
+        duration,
+        domain: Some(domain),
+        // The control stream over Zenoh, not handed over inside the process.
+        intra_process: false,
+        ..Default::default()
+    }
+}
+
+fn run(o: &LaunchOptions) -> LaunchResult {
+    let p = resolve(o).unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    let (_tx, rx) = watch::channel(false);
+    rt.block_on(launch(o, p, rx)).unwrap()
+}
+
+/// The mode sequence without the transitions between modes.
+fn modes(m: &[Mode]) -> Vec<Mode> {
+    m.iter()
+        .copied()
+        .filter(|m| *m != Mode::Transition)
+        .collect()
+}
+
+#[test]
+fn lockstep_over_zenoh_matches_the_offline_simulator_bit_for_bit() {
+    let Some(iso) = fjr_ros::isolated!() else {
+        return;
+    };
+    zenoh_world();
+    let r = run(&opts(12.0, iso.domain));
+    let (offline, div) = sim::run_collect(&r.scenario);
+    assert!(div.is_none());
+    // every state the simulator has, answered (the launch also has the state at the end time)
+    assert!(
+        r.samples.len() >= offline.len(),
+        "{} states",
+        r.samples.len()
+    );
+    for (a, b) in offline.iter().zip(&r.samples) {
+        assert_eq!(a.t, b.t, "the same sample times");
+        assert_eq!(a.state.q, b.state.q, "q at t = {}", a.t);
+        assert_eq!(a.state.theta, b.state.theta, "θ at t = {}", a.t);
+        assert_eq!(a.out.tau, b.out.tau, "τ at t = {}", a.t);
+        assert_eq!(a.out.mode, b.out.mode, "mode at t = {}", a.t);
+    }
+    // The paper's force event, and the mode topic as a subscriber on Zenoh saw it.
+    assert_eq!(
+        modes(&r.mode_topic),
+        vec![
+            Mode::VibrationSuppression,
+            Mode::Compliance,
+            Mode::VibrationSuppression
+        ]
+    );
+    assert_eq!(r.plant.counters.rejected_commands, 0);
+    assert_eq!(r.plant.counters.commands, r.plant.counters.steps);
+}
+
+#[test]
+fn realtime_over_zenoh_reaches_compliance_and_comes_back() {
+    let Some(iso) = fjr_ros::isolated!() else {
+        return;
+    };
+    zenoh_world();
+    let mut o = opts(11.0, iso.domain);
+    o.lockstep = false;
+    let r = run(&o);
+    assert_eq!(
+        modes(&r.mode_topic),
+        vec![
+            Mode::VibrationSuppression,
+            Mode::Compliance,
+            Mode::VibrationSuppression
+        ],
+        "transitions {:?}",
+        r.transitions
+    );
+    let l = r.plant.latency;
+    assert!(l.answered > 0 && l.answered <= l.states, "{l:?}");
+    assert_eq!(r.plant.counters.rejected_commands, 0);
+}
