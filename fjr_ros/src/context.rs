@@ -109,7 +109,10 @@ pub fn create_mw_context_on(
                 None => domain_id_from_env()?,
             };
             let ctx = crate::rmw::create_zenoh_context(domain_id, who)?;
-            Ok((crate::mw::Context::Zenoh(ctx), Security::Off))
+            Ok((
+                crate::mw::Context::Zenoh(crate::mw::ZenohContext::new(ctx)),
+                Security::Off,
+            ))
         }
     }
 }

@@ -5,6 +5,7 @@
 //! | [`ros_args`] | `--ros-args` parsing: `-p`, `--params-file`, `-r` incl. `__node`/`__ns` |
 //! | [`names`] | name validation, topic expansion (`~`, `{node}`) and rcl-style remapping |
 //! | [`rmw`] | the middleware from `RMW_IMPLEMENTATION` (DDS or Zenoh), the Zenoh session as rmw_zenoh configures it |
+//! | [`rmw_zenoh`] | fjr's Zenoh publishers on rmw_zenoh's keys, with the Jazzy type hashes |
 //! | [`mw`] | a context, node, publisher and subscription on either middleware |
 //! | [`context`] | a `Context` honouring `ROS_DOMAIN_ID`; a tool's own node ([`context::ToolNode`]); the QoS profiles fjr uses |
 //! | [`topics`] | typed publishers/subscriptions from a ROS name and a [`fjr_msgs::RosMessage`] |
@@ -60,6 +61,7 @@ pub mod port;
 pub mod realtime;
 pub mod resilient;
 pub mod rmw;
+pub mod rmw_zenoh;
 pub mod ros_args;
 pub mod security;
 pub mod sentinel;

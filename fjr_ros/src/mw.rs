@@ -13,7 +13,9 @@
 //! waker is on the same wait as the DDS readers'.
 
 use crate::intra::{self, Inbox};
+use crate::rmw_zenoh::{EntityIds, ZenohPublisher};
 use crate::wait::ReadyWait;
+use fjr_msgs::RosMessage;
 use ros2_client::{
     CreateError, MessageInfo, MessageTypeName, Name, NodeName, NodeOptions, QosProfile, ReadError,
     ReadResult, WriteResult,
@@ -54,7 +56,35 @@ pub enum Context {
     /// A RustDDS participant.
     Dds(ros2_client::dds::Context),
     /// A Zenoh session.
-    Zenoh(ros2_client::zenoh::Context),
+    Zenoh(ZenohContext),
+}
+
+/// A Zenoh context and the count of the nodes made in it.
+///
+/// fjr's Zenoh publishers ([`crate::rmw_zenoh`]) carry their node's id in their graph tokens, the
+/// id ros2-client's node gave its own (`NN`) token. ros2-client numbers a context's nodes 0, 1, …
+/// in the order they are made and does not say the number; every node of this context is made
+/// here, so the count is that number (checked by the graph tests: fjr's publishers show under
+/// their node, and no node twice).
+#[derive(Clone)]
+pub struct ZenohContext {
+    ctx: ros2_client::zenoh::Context,
+    nodes: std::sync::Arc<std::sync::atomic::AtomicU64>,
+}
+
+impl ZenohContext {
+    /// The context `ctx`, in which no node has been made yet.
+    pub fn new(ctx: ros2_client::zenoh::Context) -> Self {
+        Self {
+            ctx,
+            nodes: Default::default(),
+        }
+    }
+
+    /// ros2-client's context.
+    pub fn inner(&self) -> &ros2_client::zenoh::Context {
+        &self.ctx
+    }
 }
 
 impl From<ros2_client::dds::Context> for Context {
@@ -87,10 +117,24 @@ impl Context {
                 .new_node(name, options)
                 .map(Node::Dds)
                 .map_err(|e| e.to_string()),
-            Context::Zenoh(c) => c
-                .new_node(name, options)
-                .map(Node::Zenoh)
-                .map_err(|e| e.to_string()),
+            Context::Zenoh(z) => {
+                let node_id = z.nodes.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                let node = z.ctx.new_node(name, options).map_err(|e| e.to_string())?;
+                let ids = EntityIds {
+                    domain: z.ctx.domain_id(),
+                    zid: z.ctx.session().zid().to_string(),
+                    node_id,
+                    entity_id: 0,
+                    namespace: node.name().namespace().to_owned(),
+                    node: node.name().base_name().to_owned(),
+                };
+                Ok(Node::Zenoh(ZenohNode {
+                    node,
+                    session: z.ctx.clone(),
+                    ids,
+                    publishers: 0,
+                }))
+            }
         }
     }
 }
@@ -102,8 +146,20 @@ pub enum Node {
     /// On DDS.
     Dds(ros2_client::dds::Node),
     /// On Zenoh.
-    Zenoh(ros2_client::zenoh::Node),
+    Zenoh(ZenohNode),
 }
+
+/// A Zenoh node: ros2-client's (its graph token, its subscriptions, its log), and where fjr's
+/// publishers of it sit in the graph.
+pub struct ZenohNode {
+    node: ros2_client::zenoh::Node,
+    session: ros2_client::zenoh::Context,
+    ids: EntityIds,
+    publishers: u64,
+}
+
+/// Entity ids of fjr's publishers start here, clear of ros2-client's (0, 1, … per node).
+const PUBLISHER_IDS: u64 = 1 << 32;
 
 impl Node {
     /// Its middleware.
@@ -122,23 +178,30 @@ impl Node {
         }
     }
 
-    /// A publisher of `M` on the absolute ROS name `name` of type `ty`, offering `qos`.
-    pub fn create_publisher<M: Serialize>(
+    /// A publisher of `M` on the absolute topic `abs` (ROS name `name`), offering `qos`.
+    pub fn create_publisher<M: RosMessage + Serialize>(
         &mut self,
         name: &Name,
-        ty: MessageTypeName,
+        abs: &str,
         qos: &QosProfile,
     ) -> Result<Publisher<M>, CreateError> {
         match self {
             Node::Dds(n) => {
-                let topic = n.create_topic(name, ty, qos)?;
+                let topic = n.create_topic(name, crate::topics::message_type_name::<M>(), qos)?;
                 n.create_publisher(&topic, Some(qos.clone()))
                     .map(Publisher::Dds)
             }
-            Node::Zenoh(n) => {
-                let topic = n.create_topic(name, ty, qos);
-                n.create_publisher(&topic, Some(qos.clone()))
+            Node::Zenoh(z) => {
+                let ids = EntityIds {
+                    entity_id: PUBLISHER_IDS + z.publishers,
+                    ..z.ids.clone()
+                };
+                z.publishers += 1;
+                ZenohPublisher::new(z.session.session(), &ids, abs, qos)
                     .map(Publisher::Zenoh)
+                    .map_err(|e| CreateError::Middleware {
+                        reason: e.to_string(),
+                    })
             }
         }
     }
@@ -156,7 +219,7 @@ impl Node {
                 n.create_subscription(&topic, Some(qos.clone()))
                     .map(Subscription::Dds)
             }
-            Node::Zenoh(n) => {
+            Node::Zenoh(ZenohNode { node: n, .. }) => {
                 let topic = n.create_topic(name, ty, qos);
                 n.create_subscription(&topic, Some(qos.clone()))
                     .map(|s| Subscription::Zenoh(ZenohReader::Direct(s)))
@@ -169,11 +232,11 @@ impl Node {
 pub enum Publisher<M: Serialize> {
     /// A DDS writer.
     Dds(ros2_client::dds::Publisher<M>),
-    /// A Zenoh publisher.
-    Zenoh(ros2_client::zenoh::Publisher<M>),
+    /// A Zenoh publisher on rmw_zenoh's key for `M`'s type hash.
+    Zenoh(ZenohPublisher<M>),
 }
 
-impl<M: Serialize> Publisher<M> {
+impl<M: RosMessage + Serialize> Publisher<M> {
     /// Publishes `msg` (without blocking on DDS with `WhenFull::Fail`, see
     /// [`crate::context::state_qos`]).
     pub fn publish(&self, msg: M) -> WriteResult<(), M> {

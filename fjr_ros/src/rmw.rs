@@ -81,7 +81,7 @@ pub fn middleware_from_env() -> Result<Middleware, RmwError> {
 
 /// rmw_zenoh's default session: a peer that connects to the router on `tcp/localhost:7447`,
 /// listens on a free loopback port for other peers (the router gossips their locators), without
-/// multicast scouting.
+/// multicast scouting, with timestamps on samples.
 pub fn default_zenoh_config() -> zenoh::Config {
     let mut c = zenoh::Config::default();
     for (key, value) in [
@@ -90,6 +90,8 @@ pub fn default_zenoh_config() -> zenoh::Config {
         ("listen/endpoints", r#"["tcp/localhost:0"]"#),
         ("scouting/multicast/enabled", "false"),
         ("scouting/gossip/enabled", "true"),
+        // The latched topics' caches order their samples by timestamp (rmw_zenoh's default too).
+        ("timestamping/enabled", "true"),
     ] {
         // fixed keys of zenoh's configuration schema: a failure is a bug here, not user input
         c.insert_json5(key, value)

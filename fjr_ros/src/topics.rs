@@ -44,7 +44,7 @@ pub fn publisher_abs<T: RosMessage + Serialize>(
     qos: &QosProfile,
 ) -> Result<Publisher<T>, TopicError> {
     let name = crate::names::to_ros2_name(abs)?;
-    node.create_publisher(&name, message_type_name::<T>(), qos)
+    node.create_publisher(&name, abs, qos)
         .map_err(|source| TopicError::Dds {
             what: "publisher",
             topic: abs.to_owned(),

@@ -1,0 +1,258 @@
+//! fjr's Zenoh publishers, on rmw_zenoh's wire protocol (its `docs/design.md`): the data key
+//! `<domain>/<topic>/<dds type>/<type hash>`, a liveliness token
+//! `@ros2_lv/<domain>/<zid>/<node id>/<entity id>/MP/<enclave>/<ns>/<node>/<topic>/<type>/<hash>/<qos>`
+//! for the graph, a CDR payload, and the attachment (sequence number, source timestamp, gid).
+//!
+//! Why not ros2-client's Zenoh publisher: it knows the REP-2016 type hash of a few types only
+//! (`std_msgs/String`, the parameter and log types) and puts every other type on a placeholder
+//! hash, which rmw_zenoh and zenoh-ros2-sdk subscribers, which subscribe with the real hash, never
+//! match. fjr's messages carry their Jazzy hashes ([`fjr_msgs::RosMessage::DEFINITION`]), so fjr
+//! publishes on the real key. Subscriptions stay ros2-client's: they subscribe with a wildcard in
+//! the hash, and hear every publisher of the topic.
+//!
+//! A latched (transient-local) topic is published through zenoh-ext's `AdvancedPublisher` with a
+//! cache of the topic's depth, as rmw_zenoh does, so a late subscriber that asks for history gets
+//! the last value.
+
+use fjr_msgs::RosMessage;
+use ros2_client::qos::{Durability, History, Reliability};
+use ros2_client::{QosProfile, WriteError, WriteResult};
+use serde::Serialize;
+use std::hash::{Hash, Hasher};
+use std::marker::PhantomData;
+use std::sync::atomic::{AtomicI64, Ordering};
+use zenoh::Wait;
+use zenoh_ext::AdvancedPublisherBuilderExt;
+
+/// Where a publisher's entity sits in the ROS graph: its session, node and entity.
+#[derive(Debug, Clone)]
+pub struct EntityIds {
+    /// The domain (the first chunk of every key).
+    pub domain: u16,
+    /// The session's Zenoh id.
+    pub zid: String,
+    /// The node's id in the session (the id of its `NN` token).
+    pub node_id: u64,
+    /// The entity's id, unique in the node.
+    pub entity_id: u64,
+    /// The node's namespace (`/` for none).
+    pub namespace: String,
+    /// The node's base name.
+    pub node: String,
+}
+
+/// rmw_zenoh's name mangling in liveliness tokens: `/` becomes `%` (an empty name is `%`).
+pub fn mangle(name: &str) -> String {
+    if name.is_empty() {
+        "%".into()
+    } else {
+        name.replace('/', "%")
+    }
+}
+
+/// rmw_zenoh's compact QoS of a liveliness token,
+/// `reliability:durability:history,depth:deadline:lifespan:liveliness,lease`, each field empty when
+/// it is the default (reliable, volatile, keep-last, no deadline, no lifespan, automatic, no lease).
+pub fn encode_qos(q: &QosProfile) -> String {
+    let rel = match q.reliability {
+        Reliability::Reliable { .. } => "",
+        Reliability::BestEffort => "2",
+    };
+    let dur = match q.durability {
+        Durability::Volatile => "",
+        Durability::TransientLocal => "1",
+    };
+    let (hist, depth) = match q.history {
+        History::KeepLast { depth } => ("", depth),
+        History::KeepAll => ("2", 0),
+    };
+    format!("{rel}:{dur}:{hist},{depth}:,:,:,,")
+}
+
+/// The data key of `topic` (absolute) with type `dds_type` and hash `hash`.
+pub fn topic_key(domain: u16, topic: &str, dds_type: &str, hash: &str) -> String {
+    format!("{domain}/{}/{dds_type}/{hash}", topic.trim_matches('/'))
+}
+
+/// The liveliness token of a publisher.
+pub fn publisher_token(
+    ids: &EntityIds,
+    topic: &str,
+    dds_type: &str,
+    hash: &str,
+    qos: &str,
+) -> String {
+    format!(
+        "@ros2_lv/{}/{}/{}/{}/MP/%/{}/{}/{}/{dds_type}/{hash}/{qos}",
+        ids.domain,
+        ids.zid,
+        ids.node_id,
+        ids.entity_id,
+        mangle(&ids.namespace),
+        mangle(&ids.node),
+        mangle(topic),
+    )
+}
+
+/// A 16-byte gid from the token (distinct tokens, distinct gids; the same token, the same gid).
+fn gid_of(token: &str) -> [u8; 16] {
+    let half = |salt: u8| {
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        salt.hash(&mut h);
+        token.hash(&mut h);
+        h.finish().to_le_bytes()
+    };
+    let mut g = [0u8; 16];
+    g[..8].copy_from_slice(&half(0));
+    g[8..].copy_from_slice(&half(1));
+    g
+}
+
+/// rmw_zenoh's attachment: sequence number and source timestamp (i64, little-endian), then the
+/// gid as a length-prefixed byte array (zenoh-ext's serialization: one varint byte, 16).
+pub fn attachment(seq: i64, stamp_ns: i64, gid: &[u8; 16]) -> [u8; 33] {
+    let mut a = [0u8; 33];
+    a[..8].copy_from_slice(&seq.to_le_bytes());
+    a[8..16].copy_from_slice(&stamp_ns.to_le_bytes());
+    a[16] = 16;
+    a[17..].copy_from_slice(gid);
+    a
+}
+
+/// The CDR payload of `msg`: the encapsulation header (CDR, little-endian), then the body.
+pub fn cdr_payload<M: Serialize>(msg: &M) -> Result<Vec<u8>, String> {
+    let body =
+        cdr_encoding::to_vec::<M, byteorder::LittleEndian>(msg).map_err(|e| e.to_string())?;
+    let mut out = Vec::with_capacity(4 + body.len());
+    out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
+    out.extend_from_slice(&body);
+    Ok(out)
+}
+
+enum Put {
+    Plain(zenoh::pubsub::Publisher<'static>),
+    Latched(zenoh_ext::AdvancedPublisher<'static>),
+}
+
+/// A publisher of `M` on rmw_zenoh's key for its type and Jazzy type hash, with its graph token.
+pub struct ZenohPublisher<M> {
+    put: Put,
+    _token: zenoh::liveliness::LivelinessToken,
+    gid: [u8; 16],
+    seq: AtomicI64,
+    _m: PhantomData<fn(M)>,
+}
+
+impl<M: RosMessage + Serialize> ZenohPublisher<M> {
+    /// Declares the publisher on `topic` (absolute) of the node `ids` in `session`, offering `qos`.
+    pub fn new(
+        session: &zenoh::Session,
+        ids: &EntityIds,
+        topic: &str,
+        qos: &QosProfile,
+    ) -> zenoh::Result<Self> {
+        let dds_type = format!("{}::msg::dds_::{}_", M::PACKAGE, M::NAME);
+        let hash = M::DEFINITION.type_hash;
+        let key = topic_key(ids.domain, topic, &dds_type, hash);
+        let token = publisher_token(ids, topic, &dds_type, hash, &encode_qos(qos));
+        let latched = match (qos.durability, qos.history) {
+            (Durability::TransientLocal, History::KeepLast { depth }) => session
+                .declare_publisher(key.clone())
+                .cache(zenoh_ext::CacheConfig::default().max_samples(depth.max(1) as usize))
+                .publisher_detection()
+                .wait()
+                .map(Some)
+                .unwrap_or_else(|e| {
+                    // A session configured without timestamps cannot cache (zenoh-ext's rule).
+                    log::warn!("{topic}: latched, but late subscribers get no history: {e}");
+                    None
+                }),
+            _ => None,
+        };
+        let put = match latched {
+            Some(p) => Put::Latched(p),
+            None => Put::Plain(session.declare_publisher(key).wait()?),
+        };
+        Ok(Self {
+            put,
+            gid: gid_of(&token),
+            _token: session.liveliness().declare_token(token).wait()?,
+            seq: AtomicI64::new(0),
+            _m: PhantomData,
+        })
+    }
+
+    /// Publishes `msg`.
+    pub fn publish(&self, msg: M) -> WriteResult<(), M> {
+        let payload = match cdr_payload(&msg) {
+            Ok(p) => p,
+            Err(reason) => return Err(WriteError::Serialization { reason, data: msg }),
+        };
+        let seq = self.seq.fetch_add(1, Ordering::Relaxed) + 1;
+        let stamp = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as i64);
+        let a = attachment(seq, stamp, &self.gid).to_vec();
+        let r = match &self.put {
+            Put::Plain(p) => p.put(payload).attachment(a).wait(),
+            Put::Latched(p) => p.put(payload).attachment(a).wait(),
+        };
+        r.map_err(|e| WriteError::Middleware {
+            reason: e.to_string(),
+            data: msg,
+        })
+    }
+
+    /// Its gid, as receivers see it in the attachment.
+    pub fn gid(&self) -> ros2_client::Gid {
+        ros2_client::Gid::from(self.gid)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::context::{latched_qos, state_qos};
+
+    #[test]
+    fn keys_tokens_and_qos_as_rmw_zenoh_writes_them() {
+        let ids = EntityIds {
+            domain: 3,
+            zid: "aac3178e146ba6f1fc6e6a4085e77f21".into(),
+            node_id: 0,
+            entity_id: 7,
+            namespace: "/robot1".into(),
+            node: "fjr_plant_node".into(),
+        };
+        let ty = "sensor_msgs::msg::dds_::JointState_";
+        let h = fjr_msgs::JointState::DEFINITION.type_hash;
+        assert_eq!(
+            topic_key(3, "/robot1/joint_states", ty, h),
+            format!("3/robot1/joint_states/{ty}/{h}")
+        );
+        assert_eq!(encode_qos(&state_qos()), "::,10:,:,:,,");
+        assert_eq!(encode_qos(&latched_qos()), ":1:,1:,:,:,,");
+        assert_eq!(
+            publisher_token(&ids, "/robot1/joint_states", ty, h, "::,10:,:,:,,"),
+            format!(
+                "@ros2_lv/3/aac3178e146ba6f1fc6e6a4085e77f21/0/7/MP/%/%robot1/fjr_plant_node/\
+                 %robot1%joint_states/{ty}/{h}/::,10:,:,:,,"
+            )
+        );
+        assert_eq!(mangle("/"), "%");
+    }
+
+    #[test]
+    fn attachment_layout_and_payload_header() {
+        let a = attachment(7, 0x0102_0304_0506_0708, &[0xab; 16]);
+        assert_eq!(&a[..8], &7i64.to_le_bytes());
+        assert_eq!(&a[8..16], &0x0102_0304_0506_0708i64.to_le_bytes());
+        assert_eq!(a[16], 16);
+        assert_eq!(&a[17..], &[0xab; 16]);
+        let p = cdr_payload(&fjr_msgs::StringMsg::from("hi")).unwrap();
+        // header, then the string: length 3 (with the NUL), "hi\0"
+        assert_eq!(p, [0, 1, 0, 0, 3, 0, 0, 0, b'h', b'i', 0]);
+        assert_ne!(gid_of("a"), gid_of("b"));
+        assert_eq!(gid_of("a"), gid_of("a"));
+    }
+}
