@@ -23,6 +23,11 @@ use ros2_client::{
 use serde::{de::DeserializeOwned, Serialize};
 use std::fmt;
 
+/// The ros2-client type name of `T`.
+pub fn message_type_name<T: RosMessage>() -> MessageTypeName {
+    MessageTypeName::new(T::PACKAGE, T::NAME)
+}
+
 /// Which middleware.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Middleware {
@@ -187,7 +192,7 @@ impl Node {
     ) -> Result<Publisher<M>, CreateError> {
         match self {
             Node::Dds(n) => {
-                let topic = n.create_topic(name, crate::topics::message_type_name::<M>(), qos)?;
+                let topic = n.create_topic(name, message_type_name::<M>(), qos)?;
                 n.create_publisher(&topic, Some(qos.clone()))
                     .map(Publisher::Dds)
             }

@@ -158,7 +158,7 @@ impl<M: RosMessage + Serialize> ZenohPublisher<M> {
         let latched = match (qos.durability, qos.history) {
             (Durability::TransientLocal, History::KeepLast { depth }) => session
                 .declare_publisher(key.clone())
-                .cache(zenoh_ext::CacheConfig::default().max_samples(depth.max(1) as usize))
+                .cache(zenoh_ext::CacheConfig::default().max_samples(depth.max(1)))
                 .publisher_detection()
                 .wait()
                 .map(Some)

@@ -7,7 +7,7 @@
 
 use crate::mw::{Node, Publisher, Subscription};
 use fjr_msgs::RosMessage;
-use ros2_client::{MessageTypeName, QosProfile};
+use ros2_client::QosProfile;
 use serde::{de::DeserializeOwned, Serialize};
 
 use crate::names::{NodeIdentity, ResolveError};
@@ -32,10 +32,7 @@ pub enum TopicError {
     },
 }
 
-/// The ros2-client type name of `T`.
-pub fn message_type_name<T: RosMessage>() -> MessageTypeName {
-    MessageTypeName::new(T::PACKAGE, T::NAME)
-}
+pub use crate::mw::message_type_name;
 
 /// A publisher of `T` on the absolute topic `abs` (already resolved) with `qos`.
 pub fn publisher_abs<T: RosMessage + Serialize>(
