@@ -121,3 +121,76 @@ fn realtime_over_zenoh_reaches_compliance_and_comes_back() {
     assert!(l.answered > 0 && l.answered <= l.states, "{l:?}");
     assert_eq!(r.plant.counters.rejected_commands, 0);
 }
+
+/// The six parameter services and their descriptors over Zenoh, from ros2-client's Zenoh
+/// parameter client (rmw_zenoh's service keys): list, describe, get, a change that is accepted and
+/// one that is refused with its rule.
+#[test]
+fn parameter_services_over_zenoh() {
+    use ros2_client::{NodeName, NodeOptions, Parameter, ParameterValue};
+    use std::time::{Duration, Instant};
+    let Some(iso) = fjr_ros::isolated!() else {
+        return;
+    };
+    zenoh_world();
+    let mut o = opts(30.0, iso.domain);
+    o.lockstep = false;
+    let (stop_tx, stop) = watch::channel(false);
+    let launched = std::thread::spawn(move || {
+        let p = resolve(&o).unwrap();
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()
+            .unwrap();
+        rt.block_on(launch(&o, p, stop)).unwrap()
+    });
+    let (ctx, _) = fjr_ros::context::create_mw_context(Some(iso.domain), None, "test").unwrap();
+    let fjr_ros::mw::Context::Zenoh(ctx) = ctx else {
+        panic!("RMW_IMPLEMENTATION=rmw_zenoh_cpp gives a Zenoh context")
+    };
+    let me = ctx
+        .inner()
+        .new_node(
+            NodeName::new("/", "param_client").unwrap(),
+            NodeOptions::new()
+                .enable_rosout(false)
+                .start_parameter_services(false),
+        )
+        .unwrap();
+    let plant = me
+        .create_parameter_client(&NodeName::new("/", "fjr_plant_node").unwrap())
+        .unwrap();
+    // The services answer once the node is up and discovered.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let names = loop {
+        match plant.list_parameters(&[]) {
+            Ok(n) if !n.is_empty() => break n,
+            r => assert!(Instant::now() < deadline, "no answer: {r:?}"),
+        }
+    };
+    assert!(names.iter().any(|n| n == "diagnostics_period"), "{names:?}");
+    assert!(names.iter().any(|n| n == "model.stiffness"), "{names:?}");
+    let d = plant.describe_parameters(&["diagnostics_period"]).unwrap();
+    assert!(d[0].description.contains("Period of /diagnostics"), "{d:?}");
+    let set = |v: f64| {
+        plant
+            .set_parameters([Parameter {
+                name: "diagnostics_period".into(),
+                value: ParameterValue::Double(v),
+            }])
+            .unwrap()
+    };
+    assert_eq!(set(0.05), vec![Ok(())]);
+    assert_eq!(
+        plant.get_parameters(&["diagnostics_period"]).unwrap(),
+        vec![ParameterValue::Double(0.05)]
+    );
+    let refused = set(-1.0);
+    assert!(
+        matches!(&refused[..], [Err(r)] if r.contains("diagnostics_period")),
+        "{refused:?}"
+    );
+    stop_tx.send(true).unwrap();
+    launched.join().unwrap();
+}

@@ -163,6 +163,13 @@ pub struct ZenohNode {
     publishers: u64,
 }
 
+impl ZenohNode {
+    /// ros2-client's node.
+    pub fn inner(&self) -> &ros2_client::zenoh::Node {
+        &self.node
+    }
+}
+
 /// Entity ids of fjr's publishers start here, clear of ros2-client's (0, 1, … per node).
 const PUBLISHER_IDS: u64 = 1 << 32;
 

@@ -84,17 +84,7 @@ impl NodeShell {
             .new_node(id.node_name()?, param_server::node_options())
             .map_err(anyhow::Error::msg)
             .with_context(|| format!("creating the node {}", log.name()))?;
-        let param_server = match node.dds_mut() {
-            Some(dds) => Some(ParamServer::new(dds, store)?),
-            None => {
-                log.warn(format_args!(
-                    "parameters: no parameter services over {} yet (the parameters stay as \
-                     given at start)",
-                    node.middleware()
-                ));
-                None
-            }
-        };
+        let param_server = Some(ParamServer::new(&mut node, store)?);
         Ok(Self {
             serving: None,
             param_server,

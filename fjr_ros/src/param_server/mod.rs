@@ -36,8 +36,8 @@
 //! The decisions are made by [`ParamStore`], plain code tested without DDS; [`ParamServer`] only
 //! moves requests and answers.
 
-use futures::{FutureExt, StreamExt};
-use ros2_client::dds::{Node, Publisher, Server, ServiceMapping};
+use futures::FutureExt;
+use ros2_client::dds::{Publisher, Server, ServiceMapping};
 use ros2_client::{
     parameters::raw,
     rcl_interfaces::{
@@ -56,17 +56,62 @@ pub use store::{descriptor, raw_value, ros_type, ParamStore, SetOutcome};
 /// `rcl_interfaces/msg/ParameterType` constants.
 pub use raw::ParameterType as RosParameterType;
 
+/// One parameter service on either middleware.
+enum Srv<Req: ros2_client::Message, Resp: ros2_client::Message> {
+    Dds(Server<Req, Resp>),
+    Zenoh(ros2_client::zenoh::Server<Req, Resp>),
+}
+
+impl<Req, Resp> Srv<Req, Resp>
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    /// The next request.
+    async fn next(&self) -> Result<(ros2_client::RmwRequestId, Req), String> {
+        match self {
+            Srv::Dds(s) => s
+                .async_receive_request()
+                .await
+                .map_err(|e| format!("{e:?}")),
+            Srv::Zenoh(s) => s
+                .async_receive_request()
+                .await
+                .map_err(|e| format!("{e:?}")),
+        }
+    }
+
+    /// Answers request `id`.
+    async fn reply(&self, id: ros2_client::RmwRequestId, r: Resp) -> Result<(), String> {
+        match self {
+            Srv::Dds(s) => s
+                .async_send_response(id, r)
+                .await
+                .map_err(|e| format!("{e:?}")),
+            Srv::Zenoh(s) => s.send_response(id, r).map_err(|e| format!("{e:?}")),
+        }
+    }
+}
+
+/// `/parameter_events` on either middleware.
+enum Events {
+    Dds(Publisher<raw::ParameterEvent>),
+    Zenoh(ros2_client::zenoh::Publisher<raw::ParameterEvent>),
+}
+
 /// The six parameter services and the `/parameter_events` publisher of one node, created on the
-/// node and then served by a task ([`ParamServer::spawn`]).
+/// node and then served by a task ([`ParamServer::spawn`]). Over DDS with ros2-client's DDS
+/// services (`ServiceMapping::Enhanced`, as rmw_fastrtps), over Zenoh with its queryables
+/// (rmw_zenoh's service keys, with the `rcl_interfaces` type hashes ros2-client knows).
 pub struct ParamServer {
     store: ParamStore,
-    get: Server<GetParametersRequest, GetParametersResponse>,
-    get_types: Server<GetParameterTypesRequest, GetParameterTypesResponse>,
-    set: Server<SetParametersRequest, SetParametersResponse>,
-    set_atomically: Server<SetParametersRequest, SetParametersAtomicallyResponse>,
-    list: Server<ListParametersRequest, ListParametersResponse>,
-    describe: Server<DescribeParametersRequest, DescribeParametersResponse>,
-    events: Publisher<raw::ParameterEvent>,
+    get: Srv<GetParametersRequest, GetParametersResponse>,
+    get_types: Srv<GetParameterTypesRequest, GetParameterTypesResponse>,
+    set: Srv<SetParametersRequest, SetParametersResponse>,
+    set_atomically: Srv<SetParametersRequest, SetParametersAtomicallyResponse>,
+    list: Srv<ListParametersRequest, ListParametersResponse>,
+    describe: Srv<DescribeParametersRequest, DescribeParametersResponse>,
+    events: Events,
 }
 
 /// The QoS of the service topics: reliable, keep-last 10, volatile (rclcpp's services default).
@@ -74,41 +119,61 @@ fn service_qos() -> QosProfile {
     crate::context::state_qos()
 }
 
+fn service_name(fqn: &str, service: &str) -> Result<Name, ros2_client::CreateError> {
+    Name::new(fqn, service).map_err(|e| ros2_client::CreateError::BadParameter {
+        reason: format!("service name {fqn}/{service}: {e:?}"),
+    })
+}
+
 impl ParamServer {
     /// Creates the services `<node>/get_parameters` … on `node` (which must have been created
     /// with `start_parameter_services(false)`: see [`node_options`]) and its `/parameter_events`
     /// publisher.
-    pub fn new(node: &mut Node, store: ParamStore) -> Result<Self, ros2_client::CreateError> {
-        let fqn = node.fully_qualified_name();
+    pub fn new(
+        node: &mut crate::mw::Node,
+        store: ParamStore,
+    ) -> Result<Self, ros2_client::CreateError> {
+        let fqn = store.node_fqn.clone();
         fn server<Req, Resp>(
-            node: &mut Node,
+            node: &mut crate::mw::Node,
             fqn: &str,
             service: &str,
             ty: &str,
-        ) -> Result<Server<Req, Resp>, ros2_client::CreateError>
+        ) -> Result<Srv<Req, Resp>, ros2_client::CreateError>
         where
             Req: ros2_client::Message + Clone + 'static,
             Resp: ros2_client::Message + 'static,
         {
-            let name =
-                Name::new(fqn, service).map_err(|e| ros2_client::CreateError::BadParameter {
-                    reason: format!("service name {fqn}/{service}: {e:?}"),
-                })?;
-            node.create_server(
-                ServiceMapping::Enhanced,
-                &name,
-                &ServiceTypeName::new("rcl_interfaces", ty),
-                service_qos(),
-                service_qos(),
-            )
+            let name = service_name(fqn, service)?;
+            let ty = ServiceTypeName::new("rcl_interfaces", ty);
+            Ok(match node {
+                crate::mw::Node::Dds(n) => Srv::Dds(n.create_server(
+                    ServiceMapping::Enhanced,
+                    &name,
+                    &ty,
+                    service_qos(),
+                    service_qos(),
+                )?),
+                crate::mw::Node::Zenoh(z) => Srv::Zenoh(z.inner().create_server(&name, &ty)?),
+            })
         }
         // Transient-local like ros2-client's own writer, so both volatile readers (rclcpp's
         // parameter event QoS) and transient-local ones match.
-        let topic = node.create_topic(
-            &Name::new("/", "parameter_events").expect("a valid name"),
-            MessageTypeName::new("rcl_interfaces", "ParameterEvent"),
-            &crate::context::latched_qos(),
-        )?;
+        let events_name = Name::new("/", "parameter_events").expect("a valid name");
+        let events_type = MessageTypeName::new("rcl_interfaces", "ParameterEvent");
+        let events = match node {
+            crate::mw::Node::Dds(n) => {
+                let topic =
+                    n.create_topic(&events_name, events_type, &crate::context::latched_qos())?;
+                Events::Dds(n.create_publisher(&topic, None)?)
+            }
+            crate::mw::Node::Zenoh(z) => {
+                let n = z.inner();
+                let topic =
+                    n.create_topic(&events_name, events_type, &crate::context::latched_qos());
+                Events::Zenoh(n.create_publisher(&topic, None)?)
+            }
+        };
         Ok(Self {
             get: server(node, &fqn, "get_parameters", "GetParameters")?,
             get_types: server(node, &fqn, "get_parameter_types", "GetParameterTypes")?,
@@ -121,7 +186,7 @@ impl ParamServer {
             )?,
             list: server(node, &fqn, "list_parameters", "ListParameters")?,
             describe: server(node, &fqn, "describe_parameters", "DescribeParameters")?,
-            events: node.create_publisher(&topic, None)?,
+            events,
             store,
         })
     }
@@ -137,9 +202,13 @@ impl ParamServer {
 
     fn publish(&self, event: Option<raw::ParameterEvent>) {
         if let Some(e) = event {
-            if let Err(err) = self.events.publish(e) {
+            let r = match &self.events {
+                Events::Dds(p) => p.publish(e).map_err(|err| format!("{err:?}")),
+                Events::Zenoh(p) => p.publish(e).map_err(|err| format!("{err:?}")),
+            };
+            if let Err(err) = r {
                 log::warn!(
-                    "{}: /parameter_events not published: {err:?}",
+                    "{}: /parameter_events not published: {err}",
                     self.store.node_fqn
                 );
             }
@@ -149,25 +218,20 @@ impl ParamServer {
     async fn serve(self, stopped: oneshot::Receiver<()>) {
         let now = ros2_client::builtin_interfaces::Time::now;
         self.publish(Some(self.store.declaration_event(now())));
-        let mut get = self.get.receive_request_stream();
-        let mut get_types = self.get_types.receive_request_stream();
-        let mut set = self.set.receive_request_stream();
-        let mut set_atomically = self.set_atomically.receive_request_stream();
-        let mut list = self.list.receive_request_stream();
-        let mut describe = self.describe.receive_request_stream();
         let mut stopped = stopped.fuse();
         let fqn = self.store.node_fqn.as_str();
         loop {
-            // Each arm answers in place: requests are rare and answers quick.
+            // Each arm answers in place: requests are rare and answers quick. The other arms'
+            // waits are dropped and made again (a wait that is dropped has taken nothing).
             futures::select! {
                 _ = stopped => break,
-                r = get.select_next_some() => respond(fqn, "get_parameters", &self.get, r, |req| {
+                r = self.get.next().fuse() => respond(fqn, "get_parameters", &self.get, r, |req| {
                     GetParametersResponse { values: self.store.get(&req.names) }
                 }).await,
-                r = get_types.select_next_some() => respond(fqn, "get_parameter_types", &self.get_types, r, |req| {
+                r = self.get_types.next().fuse() => respond(fqn, "get_parameter_types", &self.get_types, r, |req| {
                     GetParameterTypesResponse { values: self.store.types(&req.names) }
                 }).await,
-                r = set.select_next_some() => respond(fqn, "set_parameters", &self.set, r, |req| {
+                r = self.set.next().fuse() => respond(fqn, "set_parameters", &self.set, r, |req| {
                     let SetOutcome { results, event, .. } = self.store.set(&req.parameter, now());
                     for (p, r) in req.parameter.iter().zip(&results) {
                         if !r.successful {
@@ -177,7 +241,7 @@ impl ParamServer {
                     self.publish(event);
                     SetParametersResponse { results }
                 }).await,
-                r = set_atomically.select_next_some() => respond(fqn, "set_parameters_atomically", &self.set_atomically, r, |req| {
+                r = self.set_atomically.next().fuse() => respond(fqn, "set_parameters_atomically", &self.set_atomically, r, |req| {
                     let out = self.store.set(&req.parameter, now());
                     let result = out.combined();
                     if !result.successful {
@@ -186,10 +250,10 @@ impl ParamServer {
                     self.publish(out.event);
                     SetParametersAtomicallyResponse { result }
                 }).await,
-                r = list.select_next_some() => respond(fqn, "list_parameters", &self.list, r, |req| {
+                r = self.list.next().fuse() => respond(fqn, "list_parameters", &self.list, r, |req| {
                     ListParametersResponse { result: self.store.list(&req.prefixes, req.depth) }
                 }).await,
-                r = describe.select_next_some() => respond(fqn, "describe_parameters", &self.describe, r, |req| {
+                r = self.describe.next().fuse() => respond(fqn, "describe_parameters", &self.describe, r, |req| {
                     DescribeParametersResponse { values: self.store.describe(&req.names) }
                 }).await,
             }
@@ -202,20 +266,20 @@ impl ParamServer {
 async fn respond<Req, Resp>(
     fqn: &str,
     service: &str,
-    server: &Server<Req, Resp>,
-    request: ros2_client::ReadResult<(ros2_client::RmwRequestId, Req)>,
+    server: &Srv<Req, Resp>,
+    request: Result<(ros2_client::RmwRequestId, Req), String>,
     answer: impl FnOnce(Req) -> Resp,
 ) where
-    Req: ros2_client::Message + 'static,
+    Req: ros2_client::Message + Clone + 'static,
     Resp: ros2_client::Message + 'static,
 {
     match request {
         Ok((id, req)) => {
-            if let Err(e) = server.async_send_response(id, answer(req)).await {
-                log::warn!("{fqn}: {service} response: {e:?}");
+            if let Err(e) = server.reply(id, answer(req)).await {
+                log::warn!("{fqn}: {service} response: {e}");
             }
         }
-        Err(e) => log::warn!("{fqn}: {service} request: {e:?}"),
+        Err(e) => log::warn!("{fqn}: {service} request: {e}"),
     }
 }
 
