@@ -75,9 +75,10 @@ fn rclpy_sets_gets_describes_and_is_refused_with_reasons() {
     let id = NodeIdentity::from_args(&args, "param_node", "/").unwrap();
     let (store, live, changes) =
         ParamStore::new(ParamSet::defaults(SPECS), check, id.fully_qualified_name());
-    let mut node = ctx
-        .new_node(id.node_name().unwrap(), node_options().enable_rosout(false))
-        .unwrap();
+    let mut node = fjr_ros::mw::Node::Dds(
+        ctx.new_node(id.node_name().unwrap(), node_options().enable_rosout(false))
+            .unwrap(),
+    );
     let serving = {
         let _guard = rt.enter();
         ParamServer::new(&mut node, store).unwrap().spawn()

@@ -56,7 +56,8 @@ pub use store::{descriptor, raw_value, ros_type, ParamStore, SetOutcome};
 /// `rcl_interfaces/msg/ParameterType` constants.
 pub use raw::ParameterType as RosParameterType;
 
-/// One parameter service on either middleware.
+/// One parameter service on either middleware (six per node, made once: sizes do not matter).
+#[allow(clippy::large_enum_variant)]
 enum Srv<Req: ros2_client::Message, Resp: ros2_client::Message> {
     Dds(Server<Req, Resp>),
     Zenoh(ros2_client::zenoh::Server<Req, Resp>),
