@@ -95,7 +95,9 @@ fn lockstep_over_zenoh_matches_the_offline_simulator_bit_for_bit() {
         ]
     );
     assert_eq!(r.plant.counters.rejected_commands, 0);
-    assert_eq!(r.plant.counters.commands, r.plant.counters.steps);
+    // Each step on its answer; a state whose answer was late is sent again and answered again
+    // (the same command), so there may be more commands than steps, never fewer.
+    assert!(r.plant.counters.commands >= r.plant.counters.steps);
 }
 
 #[test]

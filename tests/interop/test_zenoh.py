@@ -1,0 +1,189 @@
+"""fjr on rmw_zenoh, against an implementation fjr did not write: zenoh-ros2-sdk (ROBOTIS, pure
+Python on eclipse-zenoh), which speaks rmw_zenoh's protocol (key expressions with REP-2016 type
+hashes, liveliness tokens, attachments).
+
+The nodes run as a Jazzy user on rmw_zenoh runs them: `RMW_IMPLEMENTATION=rmw_zenoh_cpp`, the
+default session configuration, and a router on rmw_zenoh's default port (scripts/zenoh-router,
+the eclipse-zenoh wheel in router mode), one for the session; each test has its own domain. The
+SDK reads the `.msg` files the Jazzy message wheels ship (its default would clone them from git).
+"""
+import csv
+import math
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import BIN_DIR, PAPER, PYTHON, Q_D, REGULATION, REPO
+
+ZENOH = {"RMW_IMPLEMENTATION": "rmw_zenoh_cpp"}
+# Jazzy's REP-2016 type hashes (share/<pkg>/msg/<Type>.json of the message packages).
+JOINT_STATE = "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"
+STRING = "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
+
+
+@pytest.fixture(scope="session")
+def zenoh_router():
+    p = subprocess.Popen([PYTHON, str(REPO / "scripts" / "zenoh-router"), "--until-stdin-closes"],
+                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = p.stdout.readline()
+    if not line.startswith("ready"):
+        p.kill()
+        pytest.fail(f"the Zenoh router did not start: {line}{p.stderr.read()}", pytrace=False)
+    yield line.split()[1]
+    p.stdin.close()
+    p.wait(10)
+
+
+@pytest.fixture
+def sdk(zenoh_router, domain_id):
+    """zenoh_ros2_sdk on the Jazzy wheels' message definitions, in this test's domain: its
+    subscribers and publishers, closed at the end."""
+    from zenoh_ros2_sdk import message_registry
+    message_registry.get_registry(str(Path(sys.prefix) / "share"))
+    import zenoh_ros2_sdk
+
+    class Sdk:
+        mod = zenoh_ros2_sdk
+        ends = []
+
+        def sub(self, topic, msg_type, cb, **kw):
+            s = zenoh_ros2_sdk.ROS2Subscriber(topic=topic, msg_type=msg_type, callback=cb, domain_id=domain_id, **kw)
+            self.ends.append(s)
+            return s
+
+        def pub(self, topic, msg_type, **kw):
+            p = zenoh_ros2_sdk.ROS2Publisher(topic=topic, msg_type=msg_type, domain_id=domain_id, **kw)
+            self.ends.append(p)
+            return p
+
+        def cls(self, msg_type):
+            return zenoh_ros2_sdk.get_message_class(msg_type)
+
+    s = Sdk()
+    yield s
+    for e in reversed(s.ends):
+        e.close()
+
+
+class Seen:
+    """What the SDK's subscribers received, shared with their callback threads."""
+
+    def __init__(self):
+        self.lock = threading.Lock()
+        self.modes = []  # mode strings, in order
+        self.q = []  # (stamp ns, q1, q2, mode count at reception)
+
+    def mode(self, m):
+        with self.lock:
+            self.modes.append(m.data)
+
+    def joint(self, m):
+        with self.lock:
+            self.q.append((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, float(m.position[0]),
+                           float(m.position[1]), len(self.modes)))
+
+
+def wait_for(cond, timeout, what, procs):
+    end = time.monotonic() + timeout
+    while not cond():
+        for p in procs:
+            if not p.alive():
+                pytest.fail(f"{p.name} exited ({p.popen.returncode}) waiting for {what}:\n{p.stderr()[-3000:]}",
+                            pytrace=False)
+        if time.monotonic() > end:
+            pytest.fail(f"timed out after {timeout} s waiting for {what}", pytrace=False)
+        time.sleep(0.05)
+
+
+LOCKSTEP_T = 9.0  # through the paper's push (7-8.5 s) and back to vibration suppression
+
+
+def test_sdk_subscriber_follows_the_paper_scenario_in_lockstep(launch, sdk, tmp_path):
+    """Plant and controller as two processes over Zenoh, in lockstep: every /joint_states sample
+    the SDK's subscriber received equals the offline run's (`fjr sim`) at the same period, bit for
+    bit, and /fjr/controller/mode went to compliance and back."""
+    seen = Seen()
+    sdk.sub("/fjr/controller/mode", "std_msgs/msg/String", seen.mode)
+    sdk.sub("/joint_states", "sensor_msgs/msg/JointState", seen.joint)
+    lockstep = {"clock_mode": "lockstep"}
+    plant = launch("plant", params=lockstep, env=ZENOH)
+    ctrl = launch("controller", params=lockstep, env=ZENOH)
+    wait_for(lambda: seen.q and seen.q[-1][0] >= LOCKSTEP_T * 1e9, 120, f"lockstep to {LOCKSTEP_T} s",
+             [plant, ctrl])
+    csv_path = tmp_path / "offline.csv"
+    r = subprocess.run([str(BIN_DIR / "fjr"), "sim", "--params-file", str(PAPER), "--duration", str(LOCKSTEP_T),
+                        "--csv", str(csv_path)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    with open(csv_path) as f:
+        offline = [(float(row["q1"]), float(row["q2"])) for row in csv.DictReader(f)]
+    with seen.lock:
+        got = {round(stamp * 1e-6): (a, b) for stamp, a, b, _ in seen.q}
+        modes = [m for m in seen.modes if m != "transition"]
+    compared = [k for k in got if k < len(offline)]
+    worst = max(max(abs(got[k][0] - offline[k][0]), abs(got[k][1] - offline[k][1])) for k in compared)
+    print(f"zenoh lockstep: {len(compared)} periods compared, worst |Δq| {worst:.1e} rad, modes {modes}")
+    assert len(compared) >= 0.9 * LOCKSTEP_T * 1000, len(compared)
+    assert worst == 0.0, f"{worst:e}"
+    assert modes[:3] == ["vibration_suppression", "compliance", "vibration_suppression"], seen.modes
+
+
+def test_sdk_publisher_pushes_the_arm_into_compliance_and_back(launch, sdk):
+    """An SDK publisher of geometry_msgs/WrenchStamped on fjr/wrench_cmd (1 s of 3 N at 100 Hz)
+    sends the settled arm's controller to compliance, and it comes back."""
+    files = (PAPER, REGULATION)
+    seen = Seen()
+    sdk.sub("/fjr/controller/mode", "std_msgs/msg/String", seen.mode)
+    sdk.sub("/joint_states", "sensor_msgs/msg/JointState", seen.joint)
+    plant = launch("plant", params_files=files, env=ZENOH)
+    ctrl = launch("controller", params_files=files, env=ZENOH)
+    err = lambda s: math.hypot(s[1] - Q_D[0], s[2] - Q_D[1])  # noqa: E731
+    wait_for(lambda: seen.q and err(seen.q[-1]) < 0.01, 30, "the arm settled at q_d", [plant, ctrl])
+    with seen.lock:
+        n = len(seen.modes)
+        assert seen.modes and seen.modes[-1] == "vibration_suppression", seen.modes
+    pub = sdk.pub("/fjr/wrench_cmd", "geometry_msgs/msg/WrenchStamped")
+    Header, Time = sdk.cls("std_msgs/msg/Header"), sdk.cls("builtin_interfaces/msg/Time")
+    Wrench, Vector3 = sdk.cls("geometry_msgs/msg/Wrench"), sdk.cls("geometry_msgs/msg/Vector3")
+    for _ in range(100):
+        now = time.time_ns()
+        pub.publish(header=Header(stamp=Time(sec=now // 10**9, nanosec=now % 10**9), frame_id="base_link"),
+                    wrench=Wrench(force=Vector3(x=0.0, y=-3.0, z=0.0), torque=Vector3(x=0.0, y=0.0, z=0.0)))
+        time.sleep(0.01)
+    wait_for(lambda: "compliance" in seen.modes[n:], 15, "compliance after the push", [plant, ctrl])
+    wait_for(lambda: "vibration_suppression" in seen.modes[seen.modes.index("compliance", n):], 15,
+             "back to vibration_suppression", [plant, ctrl])
+    with seen.lock:
+        after = [err(s) for s in seen.q if s[3] > n]
+    assert max(after) > 0.1, f"the push moved the links only {max(after):.3f} rad"
+
+
+def test_fjr_nodes_in_the_sdks_graph_view(launch, sdk, domain_id):
+    """The SDK's `ros2 topic info -v` and `ros2 service list` equivalents see fjr's nodes: the
+    publishers under their node, with the Jazzy type hash, and the parameter services."""
+    plant = launch("plant", params_files=(PAPER, REGULATION), env=ZENOH)
+    ctrl = launch("controller", params_files=(PAPER, REGULATION), env=ZENOH)
+    z = sdk.mod
+    info = {}
+
+    def have():
+        for t in ("/joint_states", "/fjr/torque_cmd", "/fjr/controller/mode"):
+            info[t] = z.get_topic_info(t, domain_id=domain_id, verbose=True)
+        return all(i and i.publishers for i in info.values())
+
+    wait_for(have, 30, "fjr's publishers in the SDK's graph", [plant, ctrl])
+    pubs = {t: [(p.node_namespace, p.node_name, p.topic_type, p.type_hash) for p in i.publishers]
+            for t, i in info.items()}
+    assert pubs["/joint_states"] == [("/", "fjr_plant_node", "sensor_msgs/msg/JointState", JOINT_STATE)], pubs
+    assert pubs["/fjr/controller/mode"] == [("/", "fjr_controller_node", "std_msgs/msg/String", STRING)], pubs
+    assert [n for _, n, _, _ in pubs["/fjr/torque_cmd"]] == ["fjr_controller_node"], pubs
+    services = dict(z.get_service_names_and_types(domain_id=domain_id))
+    for node in ("fjr_plant_node", "fjr_controller_node"):
+        for s in ("get_parameters", "set_parameters", "list_parameters", "describe_parameters",
+                  "get_parameter_types", "set_parameters_atomically"):
+            assert services.get(f"/{node}/{s}") == [f"rcl_interfaces/srv/{''.join(w.title() for w in s.split('_'))}"], \
+                (s, sorted(services))
+    print("SDK graph:", pubs)
