@@ -187,3 +187,17 @@ def test_fjr_nodes_in_the_sdks_graph_view(launch, sdk, domain_id):
             assert services.get(f"/{node}/{s}") == [f"rcl_interfaces/srv/{''.join(w.title() for w in s.split('_'))}"], \
                 (s, sorted(services))
     print("SDK graph:", pubs)
+
+
+def test_without_a_router_the_node_says_so_and_connects_when_one_comes(launch):
+    """rmw_zenoh's default needs a router. Without one, the node starts (the plant brakes until a
+    controller answers), says that no router is reachable and how to start one, and connects when a
+    router appears on the configured endpoint."""
+    port = 17447  # not the session router's: this node starts alone
+    env = dict(ZENOH, ZENOH_CONFIG_OVERRIDE=f'connect/endpoints=["tcp/127.0.0.1:{port}"]')
+    plant = launch("plant", params_files=(PAPER, REGULATION), env=env)
+    wait_for(lambda: "no Zenoh router reachable" in plant.stderr(), 30, "the missing-router message", [plant])
+    assert f'tcp/127.0.0.1:{port}' in plant.stderr() and "rmw_zenohd" in plant.stderr(), plant.stderr()
+    router = launch.script("router", REPO / "scripts" / "zenoh-router", "--listen", f"tcp/127.0.0.1:{port}")
+    wait_for(lambda: "connected to a Zenoh router" in plant.stderr(), 30, "the connection to the router",
+             [plant, router])
