@@ -73,7 +73,7 @@ ZENOH_FLOOR_MANIFEST = REPO / "tests" / "bench" / "zenoh_floor" / "Cargo.toml"
 ZENOH_FLOOR = REPO / "target" / "zenoh_floor" / "release" / "zenoh_floor"
 STALLS = RELEASE / "examples" / "stalls"
 RCLPY_PD = REPO / "tests" / "bench" / "rclpy_pd.py"
-PARTS = ["pair", "rclpy", "floor", "lockstep", "scale", "rate", "stalls", "secured"]
+PARTS = ["pair", "rclpy", "floor", "lockstep", "scale", "rate", "stalls", "secured", "zenoh"]
 PART_NUMBERS = {str(i + 1): p for i, p in enumerate(PARTS)}
 
 
@@ -519,10 +519,12 @@ class Bench:
             raise RuntimeError("ran out of ROS domain ids (> 232): lower --domain-base")
         return d
 
-    def env(self, domain):
+    def env(self, domain, rmw=None):
         e = dict(os.environ)
         e["ROS_DOMAIN_ID"] = str(domain)
         e["PYTHONUNBUFFERED"] = "1"
+        if rmw:
+            e["RMW_IMPLEMENTATION"] = rmw
         return e
 
     def node_argv(self, exe, params=None, ns=None):
@@ -555,9 +557,12 @@ class Bench:
                        capture_output=True, timeout=300)
         return ks
 
-    def realtime(self, label, pairs=1, controller="ours", duration=60.0, rate=1000.0, secured=False):
+    def realtime(self, label, pairs=1, controller="ours", duration=60.0, rate=1000.0, secured=False, rmw=None):
+        """A realtime run; `rmw`: the nodes' RMW_IMPLEMENTATION (rmw_zenoh_cpp: over Zenoh, where
+        the bench's rclpy (Fast DDS) hears no /diagnostics: the loop-rate columns stay empty, and
+        latency, missed periods and CPU come from the plants and /proc, as with SROS2)."""
         domain = self.next_domain()
-        env = self.env(domain)
+        env = self.env(domain, rmw)
         d = self.logdir / label
         d.mkdir(parents=True, exist_ok=True)
         enclave = {}
@@ -759,25 +764,7 @@ class Bench:
         sim = self.args.lockstep_sim
         res = {"sim_s": sim}
         # (a) one process
-        d = self.logdir / "4a_lockstep_launch"
-        d.mkdir(parents=True, exist_ok=True)
-        domain = self.next_domain()
-        latency = (["-p", f"all:realtime.cpu_dma_latency:={self.args.cpu_dma_latency}"]
-                   if self.args.cpu_dma_latency >= 0 else [])
-        p = Proc("fjr_launch", [self.fjr, "launch", "--lockstep", "--duration", sim, *latency], self.env(domain), d)
-        try:
-            p.popen.wait(60 + 5 * sim)
-        except subprocess.TimeoutExpired:
-            pass
-        finally:
-            p.stop(10)
-        a = parse_launch(p.stdout() + p.stderr())
-        if a is None:
-            raise RuntimeError(f"fjr launch --lockstep: no summary line (exit {p.returncode}); "
-                               f"tail:\n{tail(p.stdout() + p.stderr())}")
-        a["domain"] = domain
-        a["exit_code"] = p.returncode
-        res["one_process"] = a
+        res["one_process"] = self.lockstep_launch("4a_lockstep_launch")
         # (b) two processes, timed on /clock
         d = self.logdir / "4b_lockstep_two_processes"
         d.mkdir(parents=True, exist_ok=True)
@@ -822,10 +809,41 @@ class Bench:
         # (c) two processes and nothing else on the domain: timed by the plant's own summary
         # (scenario time reached) over the wall time from its first step to its stop. The rclpy
         # /clock subscriber of (b) takes a share of this 2-CPU machine itself.
-        d = self.logdir / "4c_lockstep_two_processes_alone"
+        res["two_processes_alone"] = self.lockstep_alone("4c_lockstep_two_processes_alone", b.get("x_real_time"))
+        return res
+
+    def lockstep_launch(self, label, rmw=None, extra=()):
+        """`fjr launch --lockstep` (both nodes in one process), timed by its summary."""
+        sim = self.args.lockstep_sim
+        d = self.logdir / label
         d.mkdir(parents=True, exist_ok=True)
         domain = self.next_domain()
-        env = self.env(domain)
+        latency = (["-p", f"all:realtime.cpu_dma_latency:={self.args.cpu_dma_latency}"]
+                   if self.args.cpu_dma_latency >= 0 else [])
+        p = Proc("fjr_launch", [self.fjr, "launch", "--lockstep", "--duration", sim, *latency, *extra],
+                 self.env(domain, rmw), d)
+        try:
+            p.popen.wait(60 + 5 * sim)
+        except subprocess.TimeoutExpired:
+            pass
+        finally:
+            p.stop(10)
+        a = parse_launch(p.stdout() + p.stderr())
+        if a is None:
+            raise RuntimeError(f"fjr launch --lockstep: no summary line (exit {p.returncode}); "
+                               f"tail:\n{tail(p.stdout() + p.stderr())}")
+        a["domain"] = domain
+        a["exit_code"] = p.returncode
+        return a
+
+    def lockstep_alone(self, label, x_guess=None, rmw=None):
+        """Plant and controller as two processes in lockstep, nothing else on the domain: the
+        scenario time the plant's summary reports over the wall time from its first step."""
+        sim = self.args.lockstep_sim
+        d = self.logdir / label
+        d.mkdir(parents=True, exist_ok=True)
+        domain = self.next_domain()
+        env = self.env(domain, rmw)
         c = {"domain": domain}
         procs = []
         try:
@@ -835,7 +853,7 @@ class Bench:
             wait_for_log([plant], r"running \(t = ", self.args.discovery_timeout, "the first step")
             t0 = time.monotonic()
             # About the simulated seconds of (b), at the speed (b) measured (at least 2 s of wall).
-            wall = max(2.0, sim / max(b.get("x_real_time") or 1.0, 1.0))
+            wall = max(2.0, sim / max(x_guess or 1.0, 1.0))
             sleep_watching(procs, wall)
             plant.interrupt()
             plant.popen.wait(15)
@@ -846,7 +864,41 @@ class Bench:
         t_sim = exit_.get("t_s")
         c.update(sim_s=t_sim, wall_s=t1 - t0, x_real_time=t_sim / (t1 - t0) if t_sim else None,
                  plant=exit_, exit_codes={q.name: q.returncode for q in procs})
-        res["two_processes_alone"] = c
+        return c
+
+    def part_zenoh(self):
+        """Parts 1, 4 and 5 over Zenoh (RMW_IMPLEMENTATION=rmw_zenoh_cpp, ros2-client's Zenoh
+        backend), through a router on rmw_zenoh's default port (scripts/zenoh-router), in the same
+        run as the DDS ones: the middlewares side by side."""
+        d = self.logdir / "9_zenoh"
+        d.mkdir(parents=True, exist_ok=True)
+        router = Proc("zenoh_router", [sys.executable, REPO / "scripts" / "zenoh-router"], dict(os.environ), d)
+        zenoh = "rmw_zenoh_cpp"
+        try:
+            wait_for_log([router], r"^ready ", 30, "the Zenoh router")
+            res = {"pair": self.realtime("9a_zenoh_pair", duration=self.args.duration, rmw=zenoh)}
+            res["lockstep_launch"] = self.lockstep_launch("9b_zenoh_lockstep_launch", zenoh, ["--no-intra-process"])
+            # DDS's counterpart of the same run (part 4 (a) keeps the control stream in process)
+            res["dds_lockstep_launch"] = self.lockstep_launch("9b_dds_lockstep_launch", None, ["--no-intra-process"])
+            res["lockstep_launch_intra"] = self.lockstep_launch("9b_zenoh_lockstep_launch_intra", zenoh)
+            res["lockstep_alone"] = self.lockstep_alone("9b_zenoh_lockstep_alone", res["lockstep_launch"].get(
+                "x_real_time"), zenoh)
+            runs = []
+            for n in self.args.scale_n:
+                self.log(f"zenoh scale: {n} pair(s), {self.args.scale_duration:g} s")
+                r = self.realtime(f"9c_zenoh_scale_{n}", pairs=n, duration=self.args.scale_duration, rmw=zenoh)
+                r["pass"] = r["missed_per_mille_max"] < self.args.threshold
+                runs.append(r)
+                if not r["pass"] and self.args.scale_stop_early:
+                    break
+            largest = 0
+            for r in runs:
+                if not r["pass"]:
+                    break
+                largest = r["pairs"]
+            res["scale"] = {"runs": runs, "largest_n_all_pass": largest, "threshold_per_mille": self.args.threshold}
+        finally:
+            Proc.stop_all([router])
         return res
 
     def part_scale(self):
@@ -894,6 +946,8 @@ class Bench:
             "rate": len(a.rates) * (a.rate_duration + start),
             "stalls": a.stall_seconds + 30,
             "secured": a.duration + start + 30,
+            "zenoh": a.duration + start + 3 * (60 + 5 * a.lockstep_sim)
+            + sum(a.scale_duration + start + 5 * n for n in a.scale_n),
         }[part]
 
     def run(self, part):
@@ -1139,6 +1193,8 @@ def render(report):
                            f"{fmt(c.get('x_real_time'), 2)}x real time")
         else:
             out.append(f"lockstep: FAILED: {s.get('error')}")
+    if "zenoh" in R:
+        out.extend(render_middlewares(R, o))
     out.append(f"(>{HISTOGRAM_RANGE_US}: the quantile fell beyond the plant's 1 s latency histogram, "
                f"which reports such quantiles as the maximum)")
     if report.get("interrupted"):
@@ -1151,6 +1207,51 @@ def render(report):
         for w in r.get("warnings", []) if isinstance(r, dict) else []:
             out.append(f"warning ({part}): {w}")
     return "\n".join(out)
+
+
+def render_middlewares(R, o):
+    """DDS and Zenoh side by side, from one run: parts 1, 3, 4, 5 and 9."""
+    z = R["zenoh"]
+    if not z.get("ok", True) and "error" in z:
+        return ["", f"9 Zenoh: FAILED: {z['error'][:300]}"]
+    dds_pair, zen_pair = R.get("pair") or {}, z.get("pair") or {}
+    f = R.get("floor") or {}
+    lk = R.get("lockstep") or {}
+
+    def cpu(r):
+        return (r.get("cpu_cores") or {}).get("all")
+
+    def x(r):
+        return fmt(r.get("x_real_time"), 2) + "x" if r and r.get("x_real_time") else "-"
+
+    def largest(scale):
+        if not scale or not scale.get("runs"):
+            return "-"
+        tried = ",".join(str(r["pairs"]) for r in scale["runs"])
+        return f"{scale['largest_n_all_pass']} (of {tried})"
+
+    rows = [
+        ("state -> command median [µs], 1 kHz pair", fmt_q(dds_pair.get("median_us")), fmt_q(zen_pair.get("median_us"))),
+        ("state -> command p99 [µs]", fmt_q(dds_pair.get("p99_us")), fmt_q(zen_pair.get("p99_us"))),
+        ("missed periods [‰]", fmt(dds_pair.get("missed_per_mille"), 2), fmt(zen_pair.get("missed_per_mille"), 2)),
+        ("CPU per pair [cores]", fmt(cpu(dds_pair), 2), fmt(cpu(zen_pair), 2)),
+        ("lockstep, one process, no intra-process", x(z.get("dds_lockstep_launch")), x(z.get("lockstep_launch"))),
+        ("lockstep, one process, intra-process (default)", x(lk.get("one_process")), x(z.get("lockstep_launch_intra"))),
+        ("lockstep, two processes", x(lk.get("two_processes_alone")), x(z.get("lockstep_alone"))),
+        (f"N pairs under {o.get('threshold', 1):g} ‰ missed", largest(R.get("scale")), largest(z.get("scale"))),
+        ("floor: bare round trip, back to back, mean [µs]", fmt((f.get("dds_back_to_back") or {}).get("mean_us")),
+         fmt((f.get("zenoh_back_to_back") or {}).get("mean_us"))),
+        ("floor: bare round trip at 1 kHz, CPU [cores]", fmt(cpu(f.get("dds") or {}), 2),
+         fmt(cpu(f.get("zenoh") or {}), 2)),
+    ]
+    out = ["", "9 DDS and Zenoh side by side (this run; Zenoh through a router on 7447, peers on the loopback):"]
+    out.append(f"{'':<50} {'DDS (RustDDS)':>14} {'Zenoh':>14}")
+    for name, a, b in rows:
+        out.append(f"{name:<50} {a:>14} {b:>14}")
+    for r in (z.get("scale") or {}).get("runs", []):
+        out.append(f"{'':<50} Zenoh N={r['pairs']}: worst plant missed {fmt(r['missed_per_mille_max'], 2)} ‰, "
+                   f"CPU {fmt(cpu(r), 2)} cores{'' if r['pass'] else '  ✗'}")
+    return out
 
 
 def median_report(reports):
