@@ -28,7 +28,7 @@ enum Cmd {
     Sim(SimArgs),
     /// Evaluate the paper's stability conditions Eqs.(46), (47), (57) for a configuration.
     CheckGains(CheckGainsArgs),
-    /// Run both ROS 2 nodes in this process over DDS, with a live status line and a summary.
+    /// Run both ROS 2 nodes in this process over DDS (or Zenoh: RMW_IMPLEMENTATION=rmw_zenoh_cpp), with a live status line and a summary.
     Launch(LaunchArgs),
     /// Print the parameter reference of both nodes as Markdown.
     Params,
@@ -97,9 +97,9 @@ struct LaunchArgs {
     /// Namespace of both nodes.
     #[arg(long, default_value = "/")]
     namespace: String,
-    /// Keep the control stream between the two nodes on DDS only. By default the states and
-    /// commands also go straight from node to node in this process (as rclcpp's
-    /// use_intra_process_comms), still published on DDS for everyone else.
+    /// Keep the control stream between the two nodes on the middleware only. By default the
+    /// states and commands also go straight from node to node in this process (as rclcpp's
+    /// use_intra_process_comms), still published on DDS (or Zenoh) for everyone else.
     #[arg(long)]
     no_intra_process: bool,
 }

@@ -8,6 +8,10 @@
 //! participant's discovery database (it takes the participant's lock, hence not on the loop), logs
 //! each such writer once when it appears and counts the ones present for `/diagnostics`.
 //!
+//! Over Zenoh the message type is part of the key, so such a publisher never reaches the node
+//! either. There the sentinel reads the graph's liveliness tokens (rmw_zenoh's `MP` tokens, the
+//! same a `ros2 topic info -v` on rmw_zenoh reads) instead of DDS discovery, and reports the same.
+//!
 //! **The DDS threads themselves.** RustDDS 0.15.1 ends its participant event loop and its discovery
 //! thread on any error of `epoll_wait`, EINTR included (`dp_event_loop.rs`, `discovery.rs`: `Err(e)
 //! => break`). Linux returns EINTR from `epoll_wait` after the process is stopped and continued
@@ -20,7 +24,6 @@
 use crate::logging::NodeLog;
 use crate::topics::message_type_name;
 use fjr_msgs::RosMessage;
-use ros2_client::dds::Context;
 use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
@@ -152,25 +155,122 @@ pub fn watch_dds_threads() {
     WATCH_DDS_THREADS.store(true, Ordering::Relaxed);
 }
 
+/// Where the sentinel reads the publishers from.
+enum Source {
+    /// The DDS participant's discovered writers.
+    Dds(ros2_client::dds::rustdds::DomainParticipant),
+    /// The Zenoh graph's publisher tokens.
+    Zenoh(ros2_client::zenoh::Context),
+}
+
+impl Source {
+    fn name(&self) -> &'static str {
+        match self {
+            Source::Dds(_) => "DDS",
+            Source::Zenoh(_) => "Zenoh",
+        }
+    }
+
+    fn who(&self) -> &'static str {
+        match self {
+            Source::Dds(_) => "writer",
+            Source::Zenoh(_) => "publisher",
+        }
+    }
+
+    /// The publishers now: (identity, DDS topic name `rt/…`, DDS type name).
+    fn writers(&self) -> Vec<(String, String, String)> {
+        match self {
+            Source::Dds(participant) => participant
+                .discovered_writers()
+                .iter()
+                .map(|w| {
+                    let t = &w.publication_topic_data;
+                    (
+                        format!("{:?}", t.key),
+                        t.topic_name.clone(),
+                        t.type_name.clone(),
+                    )
+                })
+                .collect(),
+            Source::Zenoh(ctx) => zenoh_publishers(ctx),
+        }
+    }
+}
+
+/// The publishers of the Zenoh graph (their `MP` liveliness tokens), as [`Source::writers`] gives
+/// them; the identity names the publisher's node. Empty when the query fails.
+fn zenoh_publishers(ctx: &ros2_client::zenoh::Context) -> Vec<(String, String, String)> {
+    use zenoh::Wait;
+    let key = format!("@ros2_lv/{}/**", ctx.domain_id());
+    let Ok(replies) = ctx
+        .session()
+        .liveliness()
+        .get(key)
+        .timeout(Duration::from_millis(500))
+        .wait()
+    else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    while let Ok(r) = replies.recv() {
+        if let Ok(sample) = r.result() {
+            if let Some(p) = parse_publisher_token(sample.key_expr().as_str()) {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// (identity, `rt` + topic, DDS type) of an rmw_zenoh publisher token
+/// `@ros2_lv/<domain>/<zid>/<node id>/<entity id>/MP/<enclave>/<ns>/<node>/<topic>/<type>/<hash>/<qos>`
+/// (names with `/` as `%`); None for any other token.
+pub fn parse_publisher_token(key: &str) -> Option<(String, String, String)> {
+    let p: Vec<&str> = key.split('/').collect();
+    if p.len() < 13 || p[0] != "@ros2_lv" || p[5] != "MP" {
+        return None;
+    }
+    let demangle = |s: &str| s.replace('%', "/");
+    let ns = demangle(p[7]);
+    let node = format!("{}/{}", ns.trim_end_matches('/'), demangle(p[8]));
+    Some((
+        format!("of the node {node} (session {}, entity {})", p[2], p[4]),
+        format!("rt{}", demangle(p[9])),
+        p[10].to_owned(),
+    ))
+}
+
 /// How often discovery is read.
 const PERIOD: Duration = Duration::from_secs(1);
 
 impl Sentinel {
-    /// Starts watching `watched` on `ctx`'s participant, logging through `log`.
-    pub fn spawn(ctx: &Context, watched: Vec<Watched>, log: NodeLog) -> std::io::Result<Self> {
+    /// Starts watching `watched` on `ctx` (the DDS participant's discovery, or the Zenoh graph's
+    /// tokens), logging through `log`.
+    pub fn spawn(
+        ctx: &crate::mw::Context,
+        watched: Vec<Watched>,
+        log: NodeLog,
+    ) -> std::io::Result<Self> {
         let present = Arc::new(AtomicU64::new(0));
         let dds_dead = Arc::new(AtomicBool::new(false));
         let stop = Arc::new(AtomicBool::new(false));
-        let participant = ctx.domain_participant();
+        let source = match ctx {
+            crate::mw::Context::Dds(c) => Source::Dds(c.domain_participant()),
+            crate::mw::Context::Zenoh(z) => Source::Zenoh(z.inner().clone()),
+        };
         let (p, d, s) = (
             Arc::clone(&present),
             Arc::clone(&dds_dead),
             Arc::clone(&stop),
         );
-        let at_start = WATCH_DDS_THREADS
-            .load(Ordering::Relaxed)
-            .then(dds_thread_counts)
-            .transpose()?;
+        let at_start = match source {
+            Source::Dds(_) => WATCH_DDS_THREADS
+                .load(Ordering::Relaxed)
+                .then(dds_thread_counts)
+                .transpose()?,
+            Source::Zenoh(_) => None,
+        };
         let thread = std::thread::Builder::new()
             .name("fjr-sentinel".into())
             .spawn(move || {
@@ -189,25 +289,22 @@ impl Sentinel {
                             d.store(true, Ordering::Relaxed);
                         }
                     }
-                    let writers = participant.discovered_writers();
-                    let snapshot = writers.iter().map(|w| {
-                        let t = &w.publication_topic_data;
-                        (
-                            format!("{:?}", t.key),
-                            t.topic_name.as_str(),
-                            t.type_name.as_str(),
-                        )
-                    });
+                    let writers = source.writers();
+                    let snapshot = writers
+                        .iter()
+                        .map(|(id, topic, ty)| (id.clone(), topic.as_str(), ty.as_str()));
                     for i in intruders.update(snapshot, &watched) {
                         log.warn(format_args!(
                             "a publisher of another type ({}) is on {} (this node reads it as {}): \
-                             DDS does not deliver its samples; writer {}",
+                             {} does not deliver its samples; {} {}",
                             i.dds_type,
                             i.topic,
                             watched
                                 .iter()
                                 .find(|w| w.topic == i.topic)
                                 .map_or("?", |w| w.dds_type.as_str()),
+                            source.name(),
+                            source.who(),
                             i.guid
                         ));
                     }
@@ -254,6 +351,34 @@ impl Drop for Sentinel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn zenoh_publisher_tokens_become_writers_of_their_topic_and_type() {
+        let key = "@ros2_lv/7/0123abcd/2/9/MP/%/%robot1/pusher/%robot1%fjr%torque_cmd/\
+                   std_msgs::msg::dds_::String_/RIHS01_df66/::,10:,:,:,,";
+        let (who, topic, ty) = parse_publisher_token(key).unwrap();
+        assert_eq!(topic, "rt/robot1/fjr/torque_cmd");
+        assert_eq!(ty, "std_msgs::msg::dds_::String_");
+        assert!(
+            who.contains("/robot1/pusher") && who.contains("0123abcd"),
+            "{who}"
+        );
+        let root =
+            "@ros2_lv/7/z/0/4/MP/%/%/n/%joint_states/sensor_msgs::msg::dds_::JointState_/h/q";
+        assert!(parse_publisher_token(root).unwrap().0.contains("node /n "));
+        // other entities, and other shapes, are not publishers
+        assert!(parse_publisher_token(&key.replace("/MP/", "/MS/")).is_none());
+        assert!(parse_publisher_token("@ros2_lv/7/z/0/0/NN/%/%/n").is_none());
+        assert!(parse_publisher_token("7/joint_states/x/y").is_none());
+        // an intruder on the plant's input, as the DDS one
+        let mut i = Intruders::default();
+        let w = vec![Watched::of::<fjr_msgs::JointState>(
+            "/robot1/fjr/torque_cmd",
+        )];
+        let snap = [(who.clone(), topic.as_str(), ty.as_str())];
+        assert_eq!(i.update(snap.iter().cloned(), &w).len(), 1);
+        assert_eq!(i.count(), 1);
+    }
 
     fn watched() -> Vec<Watched> {
         vec![

@@ -237,16 +237,13 @@ impl DdsBase {
         what: &str,
         realtime: Realtime,
     ) -> Self {
-        // The sentinel reads RustDDS's discovery.
-        let sentinel = ctx.dds().and_then(|ctx| {
-            Sentinel::spawn(ctx, watched, shell.log().clone())
-                .map_err(|e| {
-                    shell.log().warn(format_args!(
-                        "not watching the {what} for publishers of another type ({e})"
-                    ))
-                })
-                .ok()
-        });
+        let sentinel = Sentinel::spawn(ctx, watched, shell.log().clone())
+            .map_err(|e| {
+                shell.log().warn(format_args!(
+                    "not watching the {what} for publishers of another type ({e})"
+                ))
+            })
+            .ok();
         Self {
             sentinel,
             wait: ReadyWait::new().map_err(|e| e.to_string()),

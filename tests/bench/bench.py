@@ -1224,11 +1224,17 @@ def render_middlewares(R, o):
     def x(r):
         return fmt(r.get("x_real_time"), 2) + "x" if r and r.get("x_real_time") else "-"
 
-    def largest(scale):
+    def largest(scale, threshold=None):
+        """The largest N whose every plant, and every smaller N's, missed under `threshold` ‰."""
         if not scale or not scale.get("runs"):
             return "-"
         tried = ",".join(str(r["pairs"]) for r in scale["runs"])
-        return f"{scale['largest_n_all_pass']} (of {tried})"
+        n = 0
+        for r in scale["runs"]:
+            if r["missed_per_mille_max"] >= (threshold if threshold is not None else o.get("threshold", 1)):
+                break
+            n = r["pairs"]
+        return f"{n} (of {tried})"
 
     rows = [
         ("state -> command median [µs], 1 kHz pair", fmt_q(dds_pair.get("median_us")), fmt_q(zen_pair.get("median_us"))),
@@ -1239,6 +1245,7 @@ def render_middlewares(R, o):
         ("lockstep, one process, intra-process (default)", x(lk.get("one_process")), x(z.get("lockstep_launch_intra"))),
         ("lockstep, two processes", x(lk.get("two_processes_alone")), x(z.get("lockstep_alone"))),
         (f"N pairs under {o.get('threshold', 1):g} ‰ missed", largest(R.get("scale")), largest(z.get("scale"))),
+        ("N pairs under 10 ‰ missed", largest(R.get("scale"), 10.0), largest(z.get("scale"), 10.0)),
         ("floor: bare round trip, back to back, mean [µs]", fmt((f.get("dds_back_to_back") or {}).get("mean_us")),
          fmt((f.get("zenoh_back_to_back") or {}).get("mean_us"))),
         ("floor: bare round trip at 1 kHz, CPU [cores]", fmt(cpu(f.get("dds") or {}), 2),

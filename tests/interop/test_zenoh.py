@@ -162,31 +162,32 @@ def test_sdk_publisher_pushes_the_arm_into_compliance_and_back(launch, sdk):
 
 
 def test_fjr_nodes_in_the_sdks_graph_view(launch, sdk, domain_id):
-    """The SDK's `ros2 topic info -v` and `ros2 service list` equivalents see fjr's nodes: the
-    publishers under their node, with the Jazzy type hash, and the parameter services."""
-    plant = launch("plant", params_files=(PAPER, REGULATION), env=ZENOH)
-    ctrl = launch("controller", params_files=(PAPER, REGULATION), env=ZENOH)
+    """The SDK's `ros2 topic info -v` and `ros2 service list` equivalents see fjr's nodes, in their
+    namespace: the publishers under their node, with the Jazzy type hash, and the parameter services."""
+    ns = "/robot1"
+    plant = launch("plant", params_files=(PAPER, REGULATION), ns=ns, env=ZENOH)
+    ctrl = launch("controller", params_files=(PAPER, REGULATION), ns=ns, env=ZENOH)
     z = sdk.mod
     info = {}
 
     def have():
-        for t in ("/joint_states", "/fjr/torque_cmd", "/fjr/controller/mode"):
-            info[t] = z.get_topic_info(t, domain_id=domain_id, verbose=True)
+        for t in ("joint_states", "fjr/torque_cmd", "fjr/controller/mode"):
+            info[t] = z.get_topic_info(f"{ns}/{t}", domain_id=domain_id, verbose=True)
         return all(i and i.publishers for i in info.values())
 
     wait_for(have, 30, "fjr's publishers in the SDK's graph", [plant, ctrl])
     pubs = {t: [(p.node_namespace, p.node_name, p.topic_type, p.type_hash) for p in i.publishers]
             for t, i in info.items()}
-    assert pubs["/joint_states"] == [("/", "fjr_plant_node", "sensor_msgs/msg/JointState", JOINT_STATE)], pubs
-    assert pubs["/fjr/controller/mode"] == [("/", "fjr_controller_node", "std_msgs/msg/String", STRING)], pubs
-    assert [n for _, n, _, _ in pubs["/fjr/torque_cmd"]] == ["fjr_controller_node"], pubs
+    print("SDK graph:", pubs)
+    assert pubs["joint_states"] == [(ns, "fjr_plant_node", "sensor_msgs/msg/JointState", JOINT_STATE)], pubs
+    assert pubs["fjr/controller/mode"] == [(ns, "fjr_controller_node", "std_msgs/msg/String", STRING)], pubs
+    assert pubs["fjr/torque_cmd"] == [(ns, "fjr_controller_node", "sensor_msgs/msg/JointState", JOINT_STATE)], pubs
     services = dict(z.get_service_names_and_types(domain_id=domain_id))
     for node in ("fjr_plant_node", "fjr_controller_node"):
         for s in ("get_parameters", "set_parameters", "list_parameters", "describe_parameters",
                   "get_parameter_types", "set_parameters_atomically"):
-            assert services.get(f"/{node}/{s}") == [f"rcl_interfaces/srv/{''.join(w.title() for w in s.split('_'))}"], \
-                (s, sorted(services))
-    print("SDK graph:", pubs)
+            ty = "rcl_interfaces/srv/" + "".join(w.title() for w in s.split("_"))
+            assert services.get(f"{ns}/{node}/{s}") == [ty], (s, sorted(services))
 
 
 def test_without_a_router_the_node_says_so_and_connects_when_one_comes(launch):
@@ -201,3 +202,70 @@ def test_without_a_router_the_node_says_so_and_connects_when_one_comes(launch):
     router = launch.script("router", REPO / "scripts" / "zenoh-router", "--listen", f"tcp/127.0.0.1:{port}")
     wait_for(lambda: "connected to a Zenoh router" in plant.stderr(), 30, "the connection to the router",
              [plant, router])
+
+
+def test_fjr_record_over_zenoh_bag_read_by_rosbags(launch, ros_env, sdk, tmp_path):
+    """`fjr record` on Zenoh: the lockstep pair's bag, read by rosbags, holds /joint_states equal to
+    the offline run bit for bit and the mode to compliance and back."""
+    from rosbags.highlevel import AnyReader
+    from conftest import jazzy_typestore, Proc
+    bag = tmp_path / "bag"
+    env = dict(ros_env, **ZENOH)
+    rec = Proc("fjr_record", [str(BIN_DIR / "fjr"), "record", "-o", str(bag), "--topics", "joint_states",
+                              "fjr/controller/mode"], env, tmp_path)
+    launch.procs.append(rec)
+    seen = Seen()
+    sdk.sub("/joint_states", "sensor_msgs/msg/JointState", seen.joint)
+    wait_for(lambda: "recording" in rec.stderr() + rec.stdout(), 30, "the recorder's subscriptions", [rec])
+    lockstep = {"clock_mode": "lockstep"}
+    plant = launch("plant", params=lockstep, env=ZENOH)
+    ctrl = launch("controller", params=lockstep, env=ZENOH)
+    wait_for(lambda: seen.q and seen.q[-1][0] >= LOCKSTEP_T * 1e9, 120, f"lockstep to {LOCKSTEP_T} s",
+             [plant, ctrl, rec])
+    rec.signal(__import__("signal").SIGINT)
+    assert rec.wait(30) == 0, rec.stderr()
+    r = subprocess.run([str(BIN_DIR / "fjr"), "sim", "--params-file", str(PAPER), "--duration", str(LOCKSTEP_T),
+                        "--csv", str(tmp_path / "offline.csv")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    with open(tmp_path / "offline.csv") as f:
+        offline = [(float(row["q1"]), float(row["q2"])) for row in csv.DictReader(f)]
+    q, modes = {}, []
+    with AnyReader([bag], default_typestore=jazzy_typestore()) as reader:
+        for conn, _, raw in reader.messages():
+            m = reader.deserialize(raw, conn.msgtype)
+            if conn.topic == "/joint_states":
+                q[round((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) * 1e-6)] = tuple(m.position)
+            else:
+                modes.append(m.data)
+    compared = [k for k in q if k < len(offline)]
+    worst = max(max(abs(q[k][0] - offline[k][0]), abs(q[k][1] - offline[k][1])) for k in compared)
+    print(f"fjr record over zenoh: {len(q)} joint_states, {len(compared)} compared, worst {worst:.1e}, {modes}")
+    assert len(compared) >= 0.9 * LOCKSTEP_T * 1000, len(compared)
+    assert worst == 0.0
+    assert [m for m in modes if m != "transition"][:3] == ["vibration_suppression", "compliance",
+                                                           "vibration_suppression"], modes
+
+
+def test_an_sdk_publisher_of_another_type_is_in_fjrs_graph_view(launch, sdk):
+    """fjr's view of the graph: the plant's sentinel reads the Zenoh graph's publisher tokens and
+    reports the SDK's node, publishing std_msgs/String on fjr/torque_cmd (which never reaches the
+    plant: the type is in the key), in its log and in its /diagnostics."""
+    statuses = []
+    sdk.sub("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
+            lambda m: statuses.extend((s.name, {kv.key: kv.value for kv in s.values}) for s in m.status))
+    plant = launch("plant", params_files=(PAPER, REGULATION), params={"diagnostics_period": 0.2}, env=ZENOH)
+    pub = sdk.pub("/fjr/torque_cmd", "std_msgs/msg/String", node_name="wrong_type_pusher")
+    pub.publish(data="not a torque")
+
+    def reported():
+        return [kv for name, kv in list(statuses)
+                if "plant" in name and kv.get("other_type_publishers") == "1"]
+
+    wait_for(lambda: "/wrong_type_pusher" in plant.stderr(), 30, "the plant naming the SDK's node", [plant])
+    line = next(ln for ln in plant.stderr().splitlines() if "/wrong_type_pusher" in ln)
+    assert "std_msgs::msg::dds_::String_" in line and "/fjr/torque_cmd" in line and "Zenoh" in line, line
+    wait_for(reported, 30, "other_type_publishers = 1 in the plant's /diagnostics", [plant])
+    pub.close()
+    sdk.ends.remove(pub)
+    wait_for(lambda: statuses and statuses[-1][1].get("other_type_publishers") == "0", 30,
+             "the count back to 0 once the SDK's publisher is gone", [plant])
