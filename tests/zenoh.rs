@@ -163,6 +163,14 @@ fn parameter_services_over_zenoh() {
     let plant = me
         .create_parameter_client(&NodeName::new("/", "fjr_plant_node").unwrap())
         .unwrap();
+    let events_topic = me.create_topic(
+        &ros2_client::Name::new("/", "parameter_events").unwrap(),
+        ros2_client::MessageTypeName::new("rcl_interfaces", "ParameterEvent"),
+        &fjr_ros::context::latched_qos(),
+    );
+    let events = me
+        .create_subscription::<ros2_client::parameters::raw::ParameterEvent>(&events_topic, None)
+        .unwrap();
     // The services answer once the node is up and discovered.
     let deadline = Instant::now() + Duration::from_secs(60);
     let names = loop {
@@ -184,6 +192,24 @@ fn parameter_services_over_zenoh() {
             .unwrap()
     };
     assert_eq!(set(0.05), vec![Ok(())]);
+    // The change on /parameter_events, from the plant, as `ros2 param` and rqt expect it.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        if let Ok(Some((e, _))) = events.try_take() {
+            if e.node == "/fjr_plant_node"
+                && e.changed_parameters
+                    .iter()
+                    .any(|p| p.name == "diagnostics_period")
+            {
+                break;
+            }
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no /parameter_events for the change"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
     assert_eq!(
         plant.get_parameters(&["diagnostics_period"]).unwrap(),
         vec![ParameterValue::Double(0.05)]

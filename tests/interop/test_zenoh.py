@@ -269,3 +269,47 @@ def test_an_sdk_publisher_of_another_type_is_in_fjrs_graph_view(launch, sdk):
     sdk.ends.remove(pub)
     wait_for(lambda: statuses and statuses[-1][1].get("other_type_publishers") == "0", 30,
              "the count back to 0 once the SDK's publisher is gone", [plant])
+
+
+def test_plant_watchdog_over_zenoh_brakes_when_the_controller_dies(launch, sdk):
+    """The watchdog on Zenoh: the controller's process is killed, the plant brakes and reports the
+    trip on /diagnostics (read by the SDK); a new controller takes over."""
+    statuses = []
+
+    def on_diag(m):
+        for s in m.status:
+            if s.name.startswith("fjr_plant_node"):
+                statuses.append({kv.key: kv.value for kv in s.values})
+
+    sdk.sub("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", on_diag)
+    files = (PAPER, REGULATION)
+    plant = launch("plant", params_files=files, params={"diagnostics_period": 0.05}, env=ZENOH)
+    ctrl = launch("controller", params_files=files, env=ZENOH)
+    last = lambda: statuses[-1] if statuses else {}  # noqa: E731
+    wait_for(lambda: last().get("phase") == "running" and int(last().get("steps", 0)) > 200, 30,
+             "the plant running", [plant, ctrl])
+    assert last().get("watchdog_trips") == "0", last()
+    ctrl.signal(__import__("signal").SIGKILL)
+    wait_for(lambda: last().get("phase", "").startswith("watchdog") and last().get("watchdog_trips") == "1", 30,
+             "the watchdog's trip", [plant])
+    ctrl2 = launch("controller", params_files=files, env=ZENOH)
+    wait_for(lambda: last().get("phase") == "running", 30, "running again under a new controller", [plant, ctrl2])
+
+
+def test_a_late_subscriber_gets_the_latched_mode_from_the_cache(launch, sdk):
+    """The mode topic is latched (transient-local): published through an AdvancedPublisher with a
+    cache, as rmw_zenoh does, so a transient-local SDK subscriber that comes after the controller has
+    published gets the last mode. (Remapped to a one-chunk name: zenoh-ros2-sdk 0.1.8 looks for the
+    publishers' tokens with the name's `/` unmangled, which finds only one-chunk names.)"""
+    from zenoh_ros2_sdk.qos import QosDurability, QosProfile
+    files = (PAPER, REGULATION)
+    plant = launch("plant", params_files=files, env=ZENOH)
+    ctrl = launch("controller", params_files=files, env=ZENOH, remaps={"fjr/controller/mode": "/mode"})
+    seen = Seen()
+    sdk.sub("/joint_states", "sensor_msgs/msg/JointState", seen.joint)
+    wait_for(lambda: len(seen.q) > 500, 30, "the pair running", [plant, ctrl])
+    late = []
+    sdk.sub("/mode", "std_msgs/msg/String", lambda m: late.append(m.data),
+            qos=QosProfile(durability=QosDurability.TRANSIENT_LOCAL, history_depth=1))
+    wait_for(lambda: late, 15, "the latched mode for a late subscriber", [plant, ctrl])
+    assert late[0] == "vibration_suppression", late
