@@ -55,6 +55,13 @@ fn run(o: &LaunchOptions) -> LaunchResult {
     rt.block_on(launch(o, p, rx)).unwrap()
 }
 
+/// The paper's push: position control, compliance while the force is outside the region, back.
+const PUSHED_AND_BACK: [Mode; 3] = [
+    Mode::VibrationSuppression,
+    Mode::Compliance,
+    Mode::VibrationSuppression,
+];
+
 /// The mode sequence without the transitions between modes.
 fn modes(m: &[Mode]) -> Vec<Mode> {
     m.iter()
@@ -86,14 +93,7 @@ fn lockstep_over_zenoh_matches_the_offline_simulator_bit_for_bit() {
         assert_eq!(a.out.mode, b.out.mode, "mode at t = {}", a.t);
     }
     // The paper's force event, and the mode topic as a subscriber on Zenoh saw it.
-    assert_eq!(
-        modes(&r.mode_topic),
-        vec![
-            Mode::VibrationSuppression,
-            Mode::Compliance,
-            Mode::VibrationSuppression
-        ]
-    );
+    assert_eq!(modes(&r.mode_topic), PUSHED_AND_BACK);
     assert_eq!(r.plant.counters.rejected_commands, 0);
     // Each step on its answer; a state whose answer was late is sent again and answered again
     // (the same command), so there may be more commands than steps, never fewer.
@@ -111,11 +111,7 @@ fn realtime_over_zenoh_reaches_compliance_and_comes_back() {
     let r = run(&o);
     assert_eq!(
         modes(&r.mode_topic),
-        vec![
-            Mode::VibrationSuppression,
-            Mode::Compliance,
-            Mode::VibrationSuppression
-        ],
+        PUSHED_AND_BACK,
         "transitions {:?}",
         r.transitions
     );
