@@ -214,7 +214,7 @@ impl NodeShell {
     }
 }
 
-/// The DDS half of both nodes' ports ([`BasePort`]): the shell, the sentinel, the wait on the
+/// The middleware half of both nodes' ports ([`BasePort`]), on DDS or Zenoh (the name is older): the shell, the sentinel, the wait on the
 /// node's subscriptions and a deadline, the loop's clock, the stop request, realtime scheduling.
 /// A node's DDS port holds its endpoints, declared before this field (they drop first), and
 /// registers the subscriptions its loop waits on ([`DdsBase::register`]).
