@@ -216,8 +216,9 @@ impl NodeShell {
 
 /// The middleware half of both nodes' ports ([`BasePort`]), on DDS or Zenoh (the name is older):
 /// the shell, the sentinel, the wait on the node's subscriptions and a deadline, the loop's clock,
-/// the stop request, realtime scheduling. A node's port holds its endpoints, declared before this field (they drop first), and
-/// registers the subscriptions its loop waits on ([`DdsBase::register`]).
+/// the stop request, realtime scheduling. A node's port holds its endpoints, declared before this
+/// field (they drop first), and registers the subscriptions its loop waits on
+/// ([`DdsBase::register`]).
 pub struct DdsBase {
     sentinel: Option<Sentinel>,
     wait: Result<ReadyWait, String>,
