@@ -104,11 +104,7 @@ pub fn create_mw_context_on(
             if SecurityEnv::from_env().enable {
                 return Err(ContextError::SecurityOverZenoh);
             }
-            let domain_id = match domain {
-                Some(d) => d,
-                None => domain_id_from_env()?,
-            };
-            let ctx = crate::rmw::create_zenoh_context(domain_id, who)?;
+            let ctx = crate::rmw::create_zenoh_context(domain_or_env(domain)?, who)?;
             Ok((
                 crate::mw::Context::Zenoh(crate::mw::ZenohContext::new(ctx)),
                 Security::Off,
@@ -143,6 +139,11 @@ pub fn domain_id_from_env() -> Result<u16, ContextError> {
     }
 }
 
+/// `domain`, or when it is `None` the one `ROS_DOMAIN_ID` names.
+fn domain_or_env(domain: Option<u16>) -> Result<u16, ContextError> {
+    domain.map_or_else(domain_id_from_env, Ok)
+}
+
 /// A Context in the domain given by `ROS_DOMAIN_ID` (never secured: see [`create_node_context`]).
 pub fn create_context() -> Result<Context, ContextError> {
     create_context_in_domain(domain_id_from_env()?)
@@ -167,10 +168,7 @@ pub fn create_node_context_with(
     enclave: Option<&str>,
     who: &str,
 ) -> Result<(Context, Security), ContextError> {
-    let domain_id = match domain {
-        Some(d) => d,
-        None => domain_id_from_env()?,
-    };
+    let domain_id = domain_or_env(domain)?;
     let security = env.resolve(enclave, domain_id)?;
     let ctx = match &security {
         Security::Off => create_context_in_domain(domain_id)?,

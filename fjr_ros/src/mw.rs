@@ -4,9 +4,9 @@
 //!
 //! ros2-client's two backends are two sets of types (`ros2_client::dds::Node`,
 //! `ros2_client::zenoh::Node`, …) with the same shape. fjr's nodes hold these enums instead, so a
-//! node, its loop and its port are written once; what only one middleware has (DDS Security, the
-//! DDS discovery the sentinel reads, the parameter services on ros2-client's DDS services) asks for
-//! the DDS half by name ([`Node::dds_mut`]).
+//! node, its loop and its port are written once; what differs between the middlewares (the
+//! sentinel's graph, the parameter services' endpoints, DDS Security) matches on the variant where
+//! it is made.
 //!
 //! A Zenoh subscription has no file descriptor for the loop's wait: [`Subscription::register`]
 //! gives it a forwarding thread that hands each sample on through an [`crate::intra`] inbox, whose
@@ -107,14 +107,6 @@ impl Context {
         }
     }
 
-    /// The DDS participant, when it is one.
-    pub fn dds(&self) -> Option<&ros2_client::dds::Context> {
-        match self {
-            Context::Dds(c) => Some(c),
-            Context::Zenoh(_) => None,
-        }
-    }
-
     /// A node `name` with `options`.
     pub fn new_node(&self, name: NodeName, options: NodeOptions) -> Result<Node, String> {
         match self {
@@ -174,22 +166,6 @@ impl ZenohNode {
 const PUBLISHER_IDS: u64 = 1 << 32;
 
 impl Node {
-    /// Its middleware.
-    pub fn middleware(&self) -> Middleware {
-        match self {
-            Node::Dds(_) => Middleware::Dds,
-            Node::Zenoh(_) => Middleware::Zenoh,
-        }
-    }
-
-    /// The DDS node, when it is one.
-    pub fn dds_mut(&mut self) -> Option<&mut ros2_client::dds::Node> {
-        match self {
-            Node::Dds(n) => Some(n),
-            Node::Zenoh(_) => None,
-        }
-    }
-
     /// A publisher of `M` on the absolute topic `abs` (ROS name `name`), offering `qos`.
     pub fn create_publisher<M: RosMessage + Serialize>(
         &mut self,
@@ -218,13 +194,13 @@ impl Node {
         }
     }
 
-    /// A subscription to `M` on the absolute ROS name `name` of type `ty`, asking for `qos`.
-    pub fn create_subscription<M: DeserializeOwned + Send + 'static>(
+    /// A subscription to `M` on the absolute ROS name `name`, asking for `qos`.
+    pub fn create_subscription<M: RosMessage + DeserializeOwned + Send + 'static>(
         &mut self,
         name: &Name,
-        ty: MessageTypeName,
         qos: &QosProfile,
     ) -> Result<Subscription<M>, CreateError> {
+        let ty = message_type_name::<M>();
         match self {
             Node::Dds(n) => {
                 let topic = n.create_topic(name, ty, qos)?;
@@ -333,13 +309,8 @@ impl<M: DeserializeOwned + Send + 'static> Subscription<M> {
     }
 
     /// Wakes `wait` as `index` for each sample from now on. Over Zenoh this starts the forwarding
-    /// thread (named after `index`'s topic by the caller's `what`).
-    pub fn register(
-        &mut self,
-        wait: &mut ReadyWait,
-        index: usize,
-        what: &str,
-    ) -> std::io::Result<()> {
+    /// thread (`fjr-zenoh-<index>`).
+    pub fn register(&mut self, wait: &mut ReadyWait, index: usize) -> std::io::Result<()> {
         match self {
             Subscription::Dds(s) => wait.register(s, index),
             Subscription::Zenoh(z) => {
@@ -355,7 +326,7 @@ impl<M: DeserializeOwned + Send + 'static> Subscription<M> {
                 let (inbox, outbox) = intra::channel::<Sample<M>>(waker);
                 let (stop_tx, stop_rx) = futures::channel::oneshot::channel::<()>();
                 let thread = std::thread::Builder::new()
-                    .name(format!("fjr-zenoh-{what}"))
+                    .name(format!("fjr-zenoh-{index}"))
                     .spawn(move || {
                         use futures::FutureExt;
                         let mut stop = stop_rx.fuse();

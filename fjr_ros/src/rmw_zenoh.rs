@@ -50,6 +50,11 @@ pub fn mangle(name: &str) -> String {
     }
 }
 
+/// The inverse of [`mangle`].
+pub fn demangle(name: &str) -> String {
+    name.replace('%', "/")
+}
+
 /// rmw_zenoh's compact QoS of a liveliness token,
 /// `reliability:durability:history,depth:deadline:lifespan:liveliness,lease`, each field empty when
 /// it is the default (reliable, volatile, keep-last, no deadline, no lifespan, automatic, no lease).
@@ -92,6 +97,23 @@ pub fn publisher_token(
         mangle(&ids.node),
         mangle(topic),
     )
+}
+
+/// (identity, `rt` + topic, DDS type) of an rmw_zenoh publisher token
+/// `@ros2_lv/<domain>/<zid>/<node id>/<entity id>/MP/<enclave>/<ns>/<node>/<topic>/<type>/<hash>/<qos>`
+/// (names with `/` as `%`); None for any other token.
+pub fn parse_publisher_token(key: &str) -> Option<(String, String, String)> {
+    let p: Vec<&str> = key.split('/').collect();
+    if p.len() < 13 || p[0] != "@ros2_lv" || p[5] != "MP" {
+        return None;
+    }
+    let ns = demangle(p[7]);
+    let node = format!("{}/{}", ns.trim_end_matches('/'), demangle(p[8]));
+    Some((
+        format!("of the node {node} (session {}, entity {})", p[2], p[4]),
+        format!("rt{}", demangle(p[9])),
+        p[10].to_owned(),
+    ))
 }
 
 /// A 16-byte gid from the token (distinct tokens, distinct gids; the same token, the same gid).
@@ -240,6 +262,26 @@ mod tests {
             )
         );
         assert_eq!(mangle("/"), "%");
+    }
+
+    #[test]
+    fn publisher_tokens_parse_to_their_node_topic_and_type() {
+        let key = "@ros2_lv/7/0123abcd/2/9/MP/%/%robot1/pusher/%robot1%fjr%torque_cmd/\
+                   std_msgs::msg::dds_::String_/RIHS01_df66/::,10:,:,:,,";
+        let (who, topic, ty) = parse_publisher_token(key).unwrap();
+        assert_eq!(topic, "rt/robot1/fjr/torque_cmd");
+        assert_eq!(ty, "std_msgs::msg::dds_::String_");
+        assert!(
+            who.contains("/robot1/pusher") && who.contains("0123abcd"),
+            "{who}"
+        );
+        let root =
+            "@ros2_lv/7/z/0/4/MP/%/%/n/%joint_states/sensor_msgs::msg::dds_::JointState_/h/q";
+        assert!(parse_publisher_token(root).unwrap().0.contains("node /n "));
+        // other entities, and other shapes, are not publishers
+        assert!(parse_publisher_token(&key.replace("/MP/", "/MS/")).is_none());
+        assert!(parse_publisher_token("@ros2_lv/7/z/0/0/NN/%/%/n").is_none());
+        assert!(parse_publisher_token("7/joint_states/x/y").is_none());
     }
 
     #[test]

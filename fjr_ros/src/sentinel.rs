@@ -215,30 +215,12 @@ fn zenoh_publishers(ctx: &ros2_client::zenoh::Context) -> Vec<(String, String, S
     let mut out = Vec::new();
     while let Ok(r) = replies.recv() {
         if let Ok(sample) = r.result() {
-            if let Some(p) = parse_publisher_token(sample.key_expr().as_str()) {
+            if let Some(p) = crate::rmw_zenoh::parse_publisher_token(sample.key_expr().as_str()) {
                 out.push(p);
             }
         }
     }
     out
-}
-
-/// (identity, `rt` + topic, DDS type) of an rmw_zenoh publisher token
-/// `@ros2_lv/<domain>/<zid>/<node id>/<entity id>/MP/<enclave>/<ns>/<node>/<topic>/<type>/<hash>/<qos>`
-/// (names with `/` as `%`); None for any other token.
-pub fn parse_publisher_token(key: &str) -> Option<(String, String, String)> {
-    let p: Vec<&str> = key.split('/').collect();
-    if p.len() < 13 || p[0] != "@ros2_lv" || p[5] != "MP" {
-        return None;
-    }
-    let demangle = |s: &str| s.replace('%', "/");
-    let ns = demangle(p[7]);
-    let node = format!("{}/{}", ns.trim_end_matches('/'), demangle(p[8]));
-    Some((
-        format!("of the node {node} (session {}, entity {})", p[2], p[4]),
-        format!("rt{}", demangle(p[9])),
-        p[10].to_owned(),
-    ))
 }
 
 /// How often discovery is read.
@@ -353,23 +335,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn zenoh_publisher_tokens_become_writers_of_their_topic_and_type() {
+    fn a_zenoh_publisher_of_another_type_is_an_intruder() {
         let key = "@ros2_lv/7/0123abcd/2/9/MP/%/%robot1/pusher/%robot1%fjr%torque_cmd/\
                    std_msgs::msg::dds_::String_/RIHS01_df66/::,10:,:,:,,";
-        let (who, topic, ty) = parse_publisher_token(key).unwrap();
-        assert_eq!(topic, "rt/robot1/fjr/torque_cmd");
-        assert_eq!(ty, "std_msgs::msg::dds_::String_");
-        assert!(
-            who.contains("/robot1/pusher") && who.contains("0123abcd"),
-            "{who}"
-        );
-        let root =
-            "@ros2_lv/7/z/0/4/MP/%/%/n/%joint_states/sensor_msgs::msg::dds_::JointState_/h/q";
-        assert!(parse_publisher_token(root).unwrap().0.contains("node /n "));
-        // other entities, and other shapes, are not publishers
-        assert!(parse_publisher_token(&key.replace("/MP/", "/MS/")).is_none());
-        assert!(parse_publisher_token("@ros2_lv/7/z/0/0/NN/%/%/n").is_none());
-        assert!(parse_publisher_token("7/joint_states/x/y").is_none());
+        let (who, topic, ty) = crate::rmw_zenoh::parse_publisher_token(key).unwrap();
         // an intruder on the plant's input, as the DDS one
         let mut i = Intruders::default();
         let w = vec![Watched::of::<fjr_msgs::JointState>(

@@ -273,7 +273,7 @@ impl DdsBase {
         index: usize,
     ) {
         if let Ok(w) = &mut self.wait {
-            if let Err(e) = source.register(w, index, &index.to_string()) {
+            if let Err(e) = source.register(w, index) {
                 self.wait = Err(e.to_string());
             }
         }
