@@ -218,3 +218,61 @@ fn parameter_services_over_zenoh() {
     stop_tx.send(true).unwrap();
     launched.join().unwrap();
 }
+
+/// A latched topic over Zenoh, as rmw_zenoh's: a transient-local subscription made after the
+/// publisher's last two samples gets the one it holds (its depth is 1) with the publisher's gid
+/// and sequence number, then the live ones, and the held one only once.
+#[test]
+fn a_late_latched_subscription_gets_the_held_sample_then_the_live_ones() {
+    use fjr_msgs::StringMsg;
+    use fjr_ros::context::{create_mw_context, latched_qos};
+    use fjr_ros::topics::{publisher_abs, subscription_abs};
+    use ros2_client::{NodeName, NodeOptions};
+    use std::time::{Duration, Instant};
+    let Some(iso) = fjr_ros::isolated!() else {
+        return;
+    };
+    zenoh_world();
+    let node = |ctx: &fjr_ros::mw::Context, name: &str| {
+        let opts = NodeOptions::new()
+            .enable_rosout(false)
+            .start_parameter_services(false);
+        ctx.new_node(NodeName::new("/", name).unwrap(), opts).unwrap()
+    };
+    // Two sessions, as two processes would have.
+    let (ctx_a, _) = create_mw_context(Some(iso.domain), None, "publisher").unwrap();
+    let (ctx_b, _) = create_mw_context(Some(iso.domain), None, "subscriber").unwrap();
+    let mut a = node(&ctx_a, "latcher");
+    let publisher = publisher_abs::<StringMsg>(&mut a, "/latched", &latched_qos()).unwrap();
+    publisher.publish("first".into()).unwrap();
+    publisher.publish("held".into()).unwrap();
+    let mut b = node(&ctx_b, "late");
+    let late = subscription_abs::<StringMsg>(&mut b, "/latched", &latched_qos()).unwrap();
+    let next = |what: &str| {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            if let Some(s) = late.take().unwrap() {
+                return s;
+            }
+            assert!(Instant::now() < deadline, "no {what}");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    };
+    let (m, info) = next("held sample");
+    assert_eq!(m.data, "held");
+    assert_eq!(info.sequence_number(), 2);
+    assert_eq!(info.publisher_gid(), publisher.gid());
+    // Live from now on: published until one arrives, so none is sent before the subscription is
+    // heard; the held one does not come again.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let (m, info) = loop {
+        publisher.publish("live".into()).unwrap();
+        if let Some(s) = late.take().unwrap() {
+            break s;
+        }
+        assert!(Instant::now() < deadline, "no live sample");
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    assert_eq!(m.data, "live");
+    assert!(info.sequence_number() >= 3, "{info:?}");
+}

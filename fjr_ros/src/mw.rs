@@ -8,14 +8,19 @@
 //! sentinel's graph, the parameter services' endpoints, DDS Security) matches on the variant where
 //! it is made.
 //!
+//! A Zenoh subscription to a latched (transient-local) topic is fjr's
+//! ([`crate::rmw_zenoh::LatchedSubscription`]), which asks the publishers' caches for the value
+//! they hold, as rmw_zenoh does; other Zenoh subscriptions are ros2-client's.
+//!
 //! A Zenoh subscription has no file descriptor for the loop's wait: [`Subscription::register`]
 //! gives it a forwarding thread that hands each sample on through an [`crate::intra`] inbox, whose
 //! waker is on the same wait as the DDS readers'.
 
 use crate::intra::{self, Inbox};
-use crate::rmw_zenoh::{EntityIds, ZenohPublisher};
+use crate::rmw_zenoh::{EntityIds, LatchedSubscription, ZenohPublisher};
 use crate::wait::ReadyWait;
 use fjr_msgs::RosMessage;
+use ros2_client::qos::Durability;
 use ros2_client::{
     CreateError, MessageInfo, MessageTypeName, Name, NodeName, NodeOptions, QosProfile, ReadError,
     ReadResult, WriteResult,
@@ -129,7 +134,7 @@ impl Context {
                     node,
                     session: z.ctx.clone(),
                     ids,
-                    publishers: 0,
+                    entities: 0,
                 }))
             }
         }
@@ -152,7 +157,8 @@ pub struct ZenohNode {
     node: ros2_client::zenoh::Node,
     session: ros2_client::zenoh::Context,
     ids: EntityIds,
-    publishers: u64,
+    /// fjr's own entities made so far (publishers, latched subscriptions).
+    entities: u64,
 }
 
 impl ZenohNode {
@@ -160,9 +166,19 @@ impl ZenohNode {
     pub fn inner(&self) -> &ros2_client::zenoh::Node {
         &self.node
     }
+
+    /// The graph ids of the node's next entity of fjr's own.
+    fn next_ids(&mut self) -> EntityIds {
+        self.entities += 1;
+        EntityIds {
+            entity_id: PUBLISHER_IDS + self.entities - 1,
+            ..self.ids.clone()
+        }
+    }
 }
 
-/// Entity ids of fjr's publishers start here, clear of ros2-client's (0, 1, … per node).
+/// Entity ids of fjr's publishers and latched subscriptions start here, clear of ros2-client's
+/// (0, 1, … per node).
 const PUBLISHER_IDS: u64 = 1 << 32;
 
 impl Node {
@@ -180,11 +196,7 @@ impl Node {
                     .map(Publisher::Dds)
             }
             Node::Zenoh(z) => {
-                let ids = EntityIds {
-                    entity_id: PUBLISHER_IDS + z.publishers,
-                    ..z.ids.clone()
-                };
-                z.publishers += 1;
+                let ids = z.next_ids();
                 ZenohPublisher::new(z.session.session(), &ids, abs, qos)
                     .map(Publisher::Zenoh)
                     .map_err(|e| CreateError::Middleware {
@@ -194,10 +206,11 @@ impl Node {
         }
     }
 
-    /// A subscription to `M` on the absolute ROS name `name`, asking for `qos`.
+    /// A subscription to `M` on the absolute topic `abs` (ROS name `name`), asking for `qos`.
     pub fn create_subscription<M: RosMessage + DeserializeOwned + Send + 'static>(
         &mut self,
         name: &Name,
+        abs: &str,
         qos: &QosProfile,
     ) -> Result<Subscription<M>, CreateError> {
         let ty = message_type_name::<M>();
@@ -207,10 +220,18 @@ impl Node {
                 n.create_subscription(&topic, Some(qos.clone()))
                     .map(Subscription::Dds)
             }
+            Node::Zenoh(z) if qos.durability == Durability::TransientLocal => {
+                let ids = z.next_ids();
+                LatchedSubscription::new(z.session.session(), &ids, abs, qos)
+                    .map(|s| Subscription::Zenoh(ZenohReader::Direct(ZenohSub::Latched(s))))
+                    .map_err(|e| CreateError::Middleware {
+                        reason: e.to_string(),
+                    })
+            }
             Node::Zenoh(ZenohNode { node: n, .. }) => {
                 let topic = n.create_topic(name, ty, qos);
                 n.create_subscription(&topic, Some(qos.clone()))
-                    .map(|s| Subscription::Zenoh(ZenohReader::Direct(s)))
+                    .map(|s| Subscription::Zenoh(ZenohReader::Direct(ZenohSub::Plain(s))))
             }
         }
     }
@@ -256,11 +277,35 @@ pub enum Subscription<M: DeserializeOwned> {
 /// A Zenoh subscription: read where it is, or handed on by a thread that wakes the loop.
 pub enum ZenohReader<M: DeserializeOwned> {
     /// Taken from the subscriber's queue when the loop asks.
-    Direct(ros2_client::zenoh::Subscription<M>),
+    Direct(ZenohSub<M>),
     /// Each sample handed on by [`Forwarder`]'s thread, which wakes the loop's wait.
     Forwarded(Forwarder<M>),
     /// Its forwarding thread could not start: nothing more comes (logged by the caller).
     Closed,
+}
+
+/// A Zenoh subscriber: ros2-client's, or fjr's with history for a latched topic.
+pub enum ZenohSub<M> {
+    /// ros2-client's (volatile topics).
+    Plain(ros2_client::zenoh::Subscription<M>),
+    /// fjr's, asking the publishers' caches (transient-local topics).
+    Latched(LatchedSubscription<M>),
+}
+
+impl<M: RosMessage + DeserializeOwned> ZenohSub<M> {
+    fn try_take(&self) -> ReadResult<Option<(M, MessageInfo)>> {
+        match self {
+            ZenohSub::Plain(s) => s.try_take(),
+            ZenohSub::Latched(s) => s.try_take(),
+        }
+    }
+
+    async fn async_take(&self) -> ReadResult<(M, MessageInfo)> {
+        match self {
+            ZenohSub::Plain(s) => s.async_take().await,
+            ZenohSub::Latched(s) => s.async_take().await,
+        }
+    }
 }
 
 type Sample<M> = ReadResult<(M, MessageInfo)>;
@@ -284,7 +329,7 @@ impl<M> Drop for Forwarder<M> {
     }
 }
 
-impl<M: DeserializeOwned + Send + 'static> Subscription<M> {
+impl<M: RosMessage + DeserializeOwned + Send + 'static> Subscription<M> {
     /// The next pending sample without blocking; `Ok(None)` when there is none.
     pub fn take(&self) -> ReadResult<Option<(M, MessageInfo)>> {
         match self {

@@ -17,7 +17,8 @@
 use fjr_msgs::RosMessage;
 use ros2_client::qos::{Durability, History, Reliability};
 use ros2_client::{QosProfile, WriteError, WriteResult};
-use serde::Serialize;
+use ros2_client::{MessageInfo, ReadError, ReadResult};
+use serde::{de::DeserializeOwned, Serialize};
 use std::hash::{Hash, Hasher};
 use std::marker::PhantomData;
 use std::sync::atomic::{AtomicI64, Ordering};
@@ -87,8 +88,30 @@ pub fn publisher_token(
     hash: &str,
     qos: &str,
 ) -> String {
+    entity_token("MP", ids, topic, dds_type, hash, qos)
+}
+
+/// The liveliness token of a subscription.
+pub fn subscription_token(
+    ids: &EntityIds,
+    topic: &str,
+    dds_type: &str,
+    hash: &str,
+    qos: &str,
+) -> String {
+    entity_token("MS", ids, topic, dds_type, hash, qos)
+}
+
+fn entity_token(
+    kind: &str,
+    ids: &EntityIds,
+    topic: &str,
+    dds_type: &str,
+    hash: &str,
+    qos: &str,
+) -> String {
     format!(
-        "@ros2_lv/{}/{}/{}/{}/MP/%/{}/{}/{}/{dds_type}/{hash}/{qos}",
+        "@ros2_lv/{}/{}/{}/{}/{kind}/%/{}/{}/{}/{dds_type}/{hash}/{qos}",
         ids.domain,
         ids.zid,
         ids.node_id,
@@ -139,6 +162,30 @@ pub fn attachment(seq: i64, stamp_ns: i64, gid: &[u8; 16]) -> [u8; 33] {
     a[16] = 16;
     a[17..].copy_from_slice(gid);
     a
+}
+
+/// The message in a CDR payload (its encapsulation header says the byte order), as
+/// [`cdr_payload`] writes it and rmw_zenoh does.
+pub fn from_cdr_payload<M: DeserializeOwned>(p: &[u8]) -> Result<M, String> {
+    if p.len() < 4 {
+        return Err(format!("a CDR payload of {} bytes has no header", p.len()));
+    }
+    // The representation identifier's low bit: CDR_LE (0x0001), PL_CDR_LE (0x0003).
+    let r = if p[1] & 1 == 1 {
+        cdr_encoding::from_bytes::<M, byteorder::LittleEndian>(&p[4..])
+    } else {
+        cdr_encoding::from_bytes::<M, byteorder::BigEndian>(&p[4..])
+    };
+    r.map(|(m, _)| m).map_err(|e| e.to_string())
+}
+
+/// (sequence number, source timestamp, gid) of an [`attachment`]; None for any other layout.
+pub fn parse_attachment(a: &[u8]) -> Option<(i64, i64, [u8; 16])> {
+    if a.len() != 33 || a[16] != 16 {
+        return None;
+    }
+    let i = |r: std::ops::Range<usize>| i64::from_le_bytes(a[r].try_into().unwrap_or_default());
+    Some((i(0..8), i(8..16), a[17..].try_into().ok()?))
 }
 
 /// The CDR payload of `msg`: the encapsulation header (CDR, little-endian), then the body.
@@ -228,6 +275,93 @@ impl<M: RosMessage + Serialize> ZenohPublisher<M> {
     /// Its gid, as receivers see it in the attachment.
     pub fn gid(&self) -> ros2_client::Gid {
         ros2_client::Gid::from(self.gid)
+    }
+}
+
+/// A subscription to a latched (transient-local) topic, as rmw_zenoh makes one: zenoh-ext's
+/// `AdvancedSubscriber` asking every publisher's cache for its history (late publishers too), so a
+/// subscriber started after the publisher still gets the last value; live samples and history
+/// are merged in publication order without duplicates (by the samples' timestamps). Its graph
+/// token is rmw_zenoh's (`MS`). ros2-client's Zenoh subscription has no history, and fjr keeps it
+/// for volatile topics.
+pub struct LatchedSubscription<M> {
+    sub: zenoh_ext::AdvancedSubscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    _token: zenoh::liveliness::LivelinessToken,
+    _m: PhantomData<fn() -> M>,
+}
+
+impl<M: RosMessage + DeserializeOwned> LatchedSubscription<M> {
+    /// Declares the subscription on `topic` (absolute) of the node `ids` in `session`, asking for
+    /// `qos` (its depth is the history asked of each publisher). Any type hash is heard, as
+    /// ros2-client's subscriptions do.
+    pub fn new(
+        session: &zenoh::Session,
+        ids: &EntityIds,
+        topic: &str,
+        qos: &QosProfile,
+    ) -> zenoh::Result<Self> {
+        use zenoh_ext::AdvancedSubscriberBuilderExt;
+        let dds_type = format!("{}::msg::dds_::{}_", M::PACKAGE, M::NAME);
+        let depth = match qos.history {
+            History::KeepLast { depth } => depth.max(1) as usize,
+            History::KeepAll => usize::MAX,
+        };
+        let sub = session
+            .declare_subscriber(topic_key(ids.domain, topic, &dds_type, "*"))
+            .history(
+                zenoh_ext::HistoryConfig::default()
+                    .detect_late_publishers()
+                    .max_samples(depth),
+            )
+            .subscriber_detection()
+            .wait()?;
+        let token = subscription_token(
+            ids,
+            topic,
+            &dds_type,
+            M::DEFINITION.type_hash,
+            &encode_qos(qos),
+        );
+        Ok(Self {
+            sub,
+            _token: session.liveliness().declare_token(token).wait()?,
+            _m: PhantomData,
+        })
+    }
+
+    fn decode(s: &zenoh::sample::Sample) -> ReadResult<(M, MessageInfo)> {
+        let msg = from_cdr_payload(&s.payload().to_bytes())
+            .map_err(|reason| ReadError::Deserialization { reason })?;
+        let info = match s.attachment() {
+            Some(a) => {
+                let (seq, stamp, gid) =
+                    parse_attachment(&a.to_bytes()).ok_or(ReadError::Malformed)?;
+                MessageInfo::new(
+                    None,
+                    Some(ros2_client::ROSTime::from_nanos(stamp)),
+                    seq,
+                    ros2_client::Gid::from(gid),
+                    None,
+                )
+            }
+            None => MessageInfo::new(None, None, 0, ros2_client::Gid::default(), None),
+        };
+        Ok((msg, info))
+    }
+
+    /// The next sample, when it arrives.
+    pub async fn async_take(&self) -> ReadResult<(M, MessageInfo)> {
+        let s = self.sub.recv_async().await.map_err(|_| ReadError::Closed)?;
+        Self::decode(&s)
+    }
+
+    /// The next pending sample without blocking; `Ok(None)` when there is none.
+    pub fn try_take(&self) -> ReadResult<Option<(M, MessageInfo)>> {
+        match self.sub.try_recv() {
+            Ok(Some(s)) => Self::decode(&s).map(Some),
+            Ok(None) => Ok(None),
+            Err(_) => Err(ReadError::Closed),
+        }
     }
 }
 

@@ -57,7 +57,7 @@ pub fn subscription_abs<T: RosMessage + DeserializeOwned + Send + 'static>(
     qos: &QosProfile,
 ) -> Result<Subscription<T>, TopicError> {
     let name = crate::names::to_ros2_name(abs)?;
-    node.create_subscription(&name, qos)
+    node.create_subscription(&name, abs, qos)
         .map_err(|source| TopicError::Dds {
             what: "subscription",
             topic: abs.to_owned(),

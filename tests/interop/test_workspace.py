@@ -29,7 +29,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from conftest import CONFIG, MODE_CODES, Q_D, REPO, parse_state
+from conftest import CONFIG, MODE_CODES, Q_D, REPO, Ros, parse_state
 
 # `ros2 pkg`, `ros2 run`, `ros2 launch` of the venv (the ros2-jazzy-cli wheels; their ament prefix
 # is the underlay here).
@@ -430,11 +430,26 @@ def test_ros2_run_nodes_close_the_loop_and_stop_on_a_signal(sessions, ros, ros_e
 
 # --------------------------------------------------------------------------------------------- ros2 launch
 
-def test_launch_py_runs_the_papers_compliance_scenario(sessions, ros, ros_env):
+def test_launch_py_runs_the_papers_compliance_scenario(sessions, ros_env, domain_id):
     launch = sessions("launch", "ros2 launch fjr paper.launch.py")
-    # The mode as fjr/controller/state reports it, every period (the latched fjr/controller/mode is
-    # transient-local: its samples now and then never reach an rclpy participant that existed
-    # before the nodes, like their ros_discovery_info; see wait_for_loop).
+    # The test's rclpy participant joins once the loop runs, as the README's known limits advise: a
+    # Fast DDS participant that exists before the nodes now and then never gets the samples of one
+    # of their writers (a full .ci/run here, 2026-12-24: no fjr/controller/state for 8.2 s, until
+    # the controller's 8192-sample window filled and it replaced the writer). The push is at 7 s.
+    end = time.monotonic() + 45
+    while "running (t = " not in launch.output():
+        assert launch.alive() and time.monotonic() < end, launch.report()
+        time.sleep(0.05)
+    ros = Ros(domain_id)
+    try:
+        launch_py_scenario(launch, ros, ros_env)
+    finally:
+        ros.shutdown()
+
+
+def launch_py_scenario(launch, ros, ros_env):
+    # The mode as fjr/controller/state reports it, every period: the first mode is the one of the
+    # first state this participant gets.
     modes = []
 
     def on_state(msg):

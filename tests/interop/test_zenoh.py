@@ -313,3 +313,38 @@ def test_a_late_subscriber_gets_the_latched_mode_from_the_cache(launch, sdk):
             qos=QosProfile(durability=QosDurability.TRANSIENT_LOCAL, history_depth=1))
     wait_for(lambda: late, 15, "the latched mode for a late subscriber", [plant, ctrl])
     assert late[0] == "vibration_suppression", late
+
+
+def test_fjr_record_started_mid_run_gets_the_latched_mode(launch, ros_env, sdk, tmp_path):
+    """`fjr record` started while the paper's scenario runs in realtime: its subscription to the
+    latched mode asks the controller's cache, as rmw_zenoh's does, so the bag (read by rosbags)
+    starts with the mode the controller published before the recorder existed
+    (vibration_suppression, published once at start), then the push's compliance and the way back.
+    A recorder without history would start at compliance."""
+    from rosbags.highlevel import AnyReader
+    from conftest import jazzy_typestore, Proc
+    seen = Seen()
+    sdk.sub("/fjr/controller/mode", "std_msgs/msg/String", seen.mode)
+    sdk.sub("/joint_states", "sensor_msgs/msg/JointState", seen.joint)
+    plant = launch("plant", env=ZENOH)
+    ctrl = launch("controller", env=ZENOH)
+    wait_for(lambda: len(seen.q) > 500 and seen.modes, 30, "the pair running", [plant, ctrl])
+    assert seen.modes == ["vibration_suppression"], seen.modes
+    bag = tmp_path / "bag"
+    rec = Proc("fjr_record", [str(BIN_DIR / "fjr"), "record", "-o", str(bag), "--topics", "fjr/controller/mode"],
+               dict(ros_env, **ZENOH), tmp_path)
+    launch.procs.append(rec)
+    wait_for(lambda: "recording" in rec.stderr() + rec.stdout(), 30, "the recorder's subscriptions", [rec])
+
+    def back():
+        m = [x for x in seen.modes if x != "transition"]
+        return m[:3] == ["vibration_suppression", "compliance", "vibration_suppression"]
+
+    wait_for(back, 60, "the push (7-8.5 s) and the way back", [plant, ctrl, rec])
+    rec.signal(__import__("signal").SIGINT)
+    assert rec.wait(30) == 0, rec.stderr()
+    with AnyReader([bag], default_typestore=jazzy_typestore()) as reader:
+        modes = [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages()]
+    print(f"fjr record from mid-run: {modes}; the SDK saw {seen.modes}")
+    assert [m for m in modes if m != "transition"][:2] == ["vibration_suppression", "compliance"], modes
+    assert modes.count("vibration_suppression") <= seen.modes.count("vibration_suppression"), modes
