@@ -220,8 +220,9 @@ fn parameter_services_over_zenoh() {
 }
 
 /// A latched topic over Zenoh, as rmw_zenoh's: a transient-local subscription made after the
-/// publisher's last two samples gets the one it holds (its depth is 1) with the publisher's gid
-/// and sequence number, then the live ones, and the held one only once.
+/// publisher's last two samples gets the one its cache holds (the latch's depth is 1; the
+/// subscription asks for as many as `fjr record`'s) with the publisher's gid and sequence number,
+/// then the live ones, and the held one only once.
 #[test]
 fn a_late_latched_subscription_gets_the_held_sample_then_the_live_ones() {
     use fjr_msgs::StringMsg;
@@ -237,7 +238,8 @@ fn a_late_latched_subscription_gets_the_held_sample_then_the_live_ones() {
         let opts = NodeOptions::new()
             .enable_rosout(false)
             .start_parameter_services(false);
-        ctx.new_node(NodeName::new("/", name).unwrap(), opts).unwrap()
+        ctx.new_node(NodeName::new("/", name).unwrap(), opts)
+            .unwrap()
     };
     // Two sessions, as two processes would have.
     let (ctx_a, _) = create_mw_context(Some(iso.domain), None, "publisher").unwrap();
@@ -247,7 +249,8 @@ fn a_late_latched_subscription_gets_the_held_sample_then_the_live_ones() {
     publisher.publish("first".into()).unwrap();
     publisher.publish("held".into()).unwrap();
     let mut b = node(&ctx_b, "late");
-    let late = subscription_abs::<StringMsg>(&mut b, "/latched", &latched_qos()).unwrap();
+    let deep = latched_qos().history(ros2_client::qos::History::KeepLast { depth: 10000 });
+    let late = subscription_abs::<StringMsg>(&mut b, "/latched", &deep).unwrap();
     let next = |what: &str| {
         let deadline = Instant::now() + Duration::from_secs(30);
         loop {

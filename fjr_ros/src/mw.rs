@@ -292,7 +292,7 @@ pub enum ZenohSub<M> {
     Latched(LatchedSubscription<M>),
 }
 
-impl<M: RosMessage + DeserializeOwned> ZenohSub<M> {
+impl<M: DeserializeOwned> ZenohSub<M> {
     fn try_take(&self) -> ReadResult<Option<(M, MessageInfo)>> {
         match self {
             ZenohSub::Plain(s) => s.try_take(),
@@ -329,7 +329,7 @@ impl<M> Drop for Forwarder<M> {
     }
 }
 
-impl<M: RosMessage + DeserializeOwned + Send + 'static> Subscription<M> {
+impl<M: DeserializeOwned + Send + 'static> Subscription<M> {
     /// The next pending sample without blocking; `Ok(None)` when there is none.
     pub fn take(&self) -> ReadResult<Option<(M, MessageInfo)>> {
         match self {
