@@ -7,12 +7,13 @@
 //! (`std_msgs/String`, the parameter and log types) and puts every other type on a placeholder
 //! hash, which rmw_zenoh and zenoh-ros2-sdk subscribers, which subscribe with the real hash, never
 //! match. fjr's messages carry their Jazzy hashes ([`fjr_msgs::RosMessage::DEFINITION`]), so fjr
-//! publishes on the real key. Subscriptions stay ros2-client's: they subscribe with a wildcard in
-//! the hash, and hear every publisher of the topic.
+//! publishes on the real key. Subscriptions to volatile topics stay ros2-client's: they subscribe
+//! with a wildcard in the hash, and hear every publisher of the topic.
 //!
 //! A latched (transient-local) topic is published through zenoh-ext's `AdvancedPublisher` with a
-//! cache of the topic's depth, as rmw_zenoh does, so a late subscriber that asks for history gets
-//! the last value.
+//! cache of the topic's depth and a heartbeat, as rmw_zenoh does, so a late subscriber that asks
+//! for history gets the last value; fjr's own subscriptions to such topics ask
+//! ([`LatchedSubscription`]).
 
 use fjr_msgs::RosMessage;
 use ros2_client::qos::{Durability, History, Reliability};
@@ -73,6 +74,11 @@ pub fn encode_qos(q: &QosProfile) -> String {
         History::KeepAll => ("2", 0),
     };
     format!("{rel}:{dur}:{hist},{depth}:,:,:,,")
+}
+
+/// The DDS type name of `M` (`pkg::msg::dds_::Name_`), the key's and the tokens' type chunk.
+pub fn dds_type<M: RosMessage>() -> String {
+    format!("{}::msg::dds_::{}_", M::PACKAGE, M::NAME)
 }
 
 /// The data key of `topic` (absolute) with type `dds_type` and hash `hash`.
@@ -224,7 +230,7 @@ impl<M: RosMessage + Serialize> ZenohPublisher<M> {
         topic: &str,
         qos: &QosProfile,
     ) -> zenoh::Result<Self> {
-        let dds_type = format!("{}::msg::dds_::{}_", M::PACKAGE, M::NAME);
+        let dds_type = dds_type::<M>();
         let hash = M::DEFINITION.type_hash;
         let key = topic_key(ids.domain, topic, &dds_type, hash);
         let token = publisher_token(ids, topic, &dds_type, hash, &encode_qos(qos));
@@ -313,7 +319,7 @@ impl<M: RosMessage + DeserializeOwned> LatchedSubscription<M> {
         qos: &QosProfile,
     ) -> zenoh::Result<Self> {
         use zenoh_ext::AdvancedSubscriberBuilderExt;
-        let dds_type = format!("{}::msg::dds_::{}_", M::PACKAGE, M::NAME);
+        let dds_type = dds_type::<M>();
         let depth = match qos.history {
             History::KeepLast { depth } => depth.max(1),
             History::KeepAll => usize::MAX,
@@ -397,6 +403,7 @@ mod tests {
         };
         let ty = "sensor_msgs::msg::dds_::JointState_";
         let h = fjr_msgs::JointState::DEFINITION.type_hash;
+        assert_eq!(dds_type::<fjr_msgs::JointState>(), ty);
         assert_eq!(
             topic_key(3, "/robot1/joint_states", ty, h),
             format!("3/robot1/joint_states/{ty}/{h}")
