@@ -47,6 +47,7 @@
 #![warn(missing_docs)]
 
 pub mod catalogue;
+pub mod cdr;
 pub mod cli;
 pub mod context;
 pub mod intra;

@@ -169,9 +169,10 @@ impl ZenohNode {
 
     /// The graph ids of the node's next entity of fjr's own.
     fn next_ids(&mut self) -> EntityIds {
+        let entity_id = OWN_ENTITY_IDS + self.entities;
         self.entities += 1;
         EntityIds {
-            entity_id: PUBLISHER_IDS + self.entities - 1,
+            entity_id,
             ..self.ids.clone()
         }
     }
@@ -179,7 +180,7 @@ impl ZenohNode {
 
 /// Entity ids of fjr's publishers and latched subscriptions start here, clear of ros2-client's
 /// (0, 1, … per node).
-const PUBLISHER_IDS: u64 = 1 << 32;
+const OWN_ENTITY_IDS: u64 = 1 << 32;
 
 impl Node {
     /// A publisher of `M` on the absolute topic `abs` (ROS name `name`), offering `qos`.

@@ -170,21 +170,6 @@ pub fn attachment(seq: i64, stamp_ns: i64, gid: &[u8; 16]) -> [u8; 33] {
     a
 }
 
-/// The message in a CDR payload (its encapsulation header says the byte order), as
-/// [`cdr_payload`] writes it and rmw_zenoh does.
-pub fn from_cdr_payload<M: DeserializeOwned>(p: &[u8]) -> Result<M, String> {
-    if p.len() < 4 {
-        return Err(format!("a CDR payload of {} bytes has no header", p.len()));
-    }
-    // The representation identifier's low bit: CDR_LE (0x0001), PL_CDR_LE (0x0003).
-    let r = if p[1] & 1 == 1 {
-        cdr_encoding::from_bytes::<M, byteorder::LittleEndian>(&p[4..])
-    } else {
-        cdr_encoding::from_bytes::<M, byteorder::BigEndian>(&p[4..])
-    };
-    r.map(|(m, _)| m).map_err(|e| e.to_string())
-}
-
 /// (sequence number, source timestamp, gid) of an [`attachment`]; None for any other layout.
 pub fn parse_attachment(a: &[u8]) -> Option<(i64, i64, [u8; 16])> {
     if a.len() != 33 || a[16] != 16 {
@@ -192,16 +177,6 @@ pub fn parse_attachment(a: &[u8]) -> Option<(i64, i64, [u8; 16])> {
     }
     let i = |r: std::ops::Range<usize>| i64::from_le_bytes(a[r].try_into().unwrap_or_default());
     Some((i(0..8), i(8..16), a[17..].try_into().ok()?))
-}
-
-/// The CDR payload of `msg`: the encapsulation header (CDR, little-endian), then the body.
-pub fn cdr_payload<M: Serialize>(msg: &M) -> Result<Vec<u8>, String> {
-    let body =
-        cdr_encoding::to_vec::<M, byteorder::LittleEndian>(msg).map_err(|e| e.to_string())?;
-    let mut out = Vec::with_capacity(4 + body.len());
-    out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
-    out.extend_from_slice(&body);
-    Ok(out)
 }
 
 /// Period of a latched publisher's heartbeat (its last sequence number), by which a late
@@ -268,9 +243,14 @@ impl<M: RosMessage + Serialize> ZenohPublisher<M> {
 
     /// Publishes `msg`.
     pub fn publish(&self, msg: M) -> WriteResult<(), M> {
-        let payload = match cdr_payload(&msg) {
+        let payload = match crate::cdr::encode(&msg) {
             Ok(p) => p,
-            Err(reason) => return Err(WriteError::Serialization { reason, data: msg }),
+            Err(e) => {
+                return Err(WriteError::Serialization {
+                    reason: e.to_string(),
+                    data: msg,
+                })
+            }
         };
         let seq = self.seq.fetch_add(1, Ordering::Relaxed) + 1;
         let stamp = std::time::SystemTime::now()
@@ -351,7 +331,7 @@ impl<M: RosMessage + DeserializeOwned> LatchedSubscription<M> {
 
 impl<M: DeserializeOwned> LatchedSubscription<M> {
     fn decode(s: &zenoh::sample::Sample) -> ReadResult<(M, MessageInfo)> {
-        let msg = from_cdr_payload(&s.payload().to_bytes())
+        let msg = crate::cdr::decode(&s.payload().to_bytes())
             .map_err(|reason| ReadError::Deserialization { reason })?;
         let info = match s.attachment() {
             Some(a) => {
@@ -443,15 +423,16 @@ mod tests {
     #[test]
     fn payloads_and_attachments_read_back() {
         let m = fjr_msgs::StringMsg::from("mode");
-        let back: fjr_msgs::StringMsg = from_cdr_payload(&cdr_payload(&m).unwrap()).unwrap();
+        let back: fjr_msgs::StringMsg =
+            crate::cdr::decode(&crate::cdr::encode(&m).unwrap()).unwrap();
         assert_eq!(back.data, "mode");
         // big-endian (CDR_BE): the length the other way round
         let be = [0, 0, 0, 0, 0, 0, 0, 3, b'h', b'i', 0];
         assert_eq!(
-            from_cdr_payload::<fjr_msgs::StringMsg>(&be).unwrap().data,
+            crate::cdr::decode::<fjr_msgs::StringMsg>(&be).unwrap().data,
             "hi"
         );
-        assert!(from_cdr_payload::<fjr_msgs::StringMsg>(&[0, 1]).is_err());
+        assert!(crate::cdr::decode::<fjr_msgs::StringMsg>(&[0, 1]).is_err());
         let a = attachment(-5, 42, &[7; 16]);
         assert_eq!(parse_attachment(&a), Some((-5, 42, [7; 16])));
         assert_eq!(parse_attachment(&a[..32]), None);
@@ -464,7 +445,7 @@ mod tests {
         assert_eq!(&a[8..16], &0x0102_0304_0506_0708i64.to_le_bytes());
         assert_eq!(a[16], 16);
         assert_eq!(&a[17..], &[0xab; 16]);
-        let p = cdr_payload(&fjr_msgs::StringMsg::from("hi")).unwrap();
+        let p = crate::cdr::encode(&fjr_msgs::StringMsg::from("hi")).unwrap();
         // header, then the string: length 3 (with the NUL), "hi\0"
         assert_eq!(p, [0, 1, 0, 0, 3, 0, 0, 0, b'h', b'i', 0]);
         assert_ne!(gid_of("a"), gid_of("b"));

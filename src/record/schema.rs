@@ -2,13 +2,10 @@
 //! and type hash (from the wire type's definition in `fjr_msgs`, see
 //! [`fjr_msgs::definition`]), and the serialized bytes ([`to_cdr`]).
 
-use byteorder::LittleEndian;
 use fjr_ros::catalogue::MsgKind;
 use serde::Serialize;
 
-/// The CDR encapsulation header for little-endian plain CDR (`CDR_LE`, representation id 0x0001,
-/// options 0), as in every serialized ROS 2 message.
-pub const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
+pub use fjr_ros::cdr::CDR_LE_HEADER;
 
 /// The MCAP schema encoding rosbag2 uses for `.msg` definitions.
 pub const SCHEMA_ENCODING: &str = "ros2msg";
@@ -30,11 +27,7 @@ pub fn schema_text(kind: MsgKind) -> String {
 /// the bytes a `ros2 bag record` of the same topic would. CDR readers ignore it (rosbags'
 /// `serialize_cdr` and rclpy's `serialize_message` leave it out).
 pub fn to_cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, cdr_encoding::Error> {
-    let mut buf = Vec::with_capacity(128);
-    buf.extend_from_slice(&CDR_LE_HEADER);
-    // Alignment in CDR is relative to the start of the body, i.e. after the header: the
-    // serializer counts from its own start, which is exactly that.
-    cdr_encoding::to_writer::<T, LittleEndian, _>(&mut buf, msg)?;
+    let mut buf = fjr_ros::cdr::encode(msg)?;
     buf.resize(buf.len().next_multiple_of(4), 0);
     Ok(buf)
 }

@@ -8,7 +8,6 @@
 //! cut short (a recorder killed, a file truncated in a copy) or with damaged bytes is an error
 //! naming the file and what is wrong, never a panic.
 
-use byteorder::{BigEndian, LittleEndian};
 use serde::de::DeserializeOwned;
 use std::collections::BTreeMap;
 use std::fmt;
@@ -303,28 +302,7 @@ fn check_crcs(buf: &[u8]) -> mcap::McapResult<()> {
     Ok(())
 }
 
-/// Decodes one serialized message: the 4-byte encapsulation header (plain CDR, little- or
-/// big-endian), then the body. Trailing bytes (the wire's padding to 4) are ignored, as every CDR
-/// reader does.
-pub fn decode<T: DeserializeOwned>(data: &[u8]) -> Result<T, String> {
-    if data.len() < 4 {
-        return Err(format!(
-            "{} bytes: shorter than the 4-byte CDR header",
-            data.len()
-        ));
-    }
-    let body = &data[4..];
-    let r = match [data[0], data[1]] {
-        [0x00, 0x01] => cdr_encoding::from_bytes::<T, LittleEndian>(body),
-        [0x00, 0x00] => cdr_encoding::from_bytes::<T, BigEndian>(body),
-        [a, b] => {
-            return Err(format!(
-            "encapsulation {a:02x}{b:02x}: not plain CDR (00 01 little-endian, 00 00 big-endian)"
-        ))
-        }
-    };
-    r.map(|(v, _)| v).map_err(|e| e.to_string())
-}
+pub use fjr_ros::cdr::decode;
 
 /// The absolute name of the fjr topic `name` (relative ones in `namespace`), as the nodes in
 /// `namespace` resolve it.
@@ -338,6 +316,7 @@ pub fn resolve(name: &str, namespace: &str) -> Result<String, String> {
 mod tests {
     use super::*;
     use crate::record::to_cdr;
+    use byteorder::BigEndian;
     use fjr_msgs::{Header, JointState, StringMsg, Time};
 
     #[test]
