@@ -45,14 +45,19 @@ fn opts(duration: f64, domain: u16) -> LaunchOptions {
 }
 
 fn run(o: &LaunchOptions) -> LaunchResult {
+    let (_tx, rx) = watch::channel(false);
+    run_until(o, rx)
+}
+
+/// `fjr launch` with `o` until its duration or `stop`.
+fn run_until(o: &LaunchOptions, stop: watch::Receiver<bool>) -> LaunchResult {
     let p = resolve(o).unwrap();
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
         .unwrap();
-    let (_tx, rx) = watch::channel(false);
-    rt.block_on(launch(o, p, rx)).unwrap()
+    rt.block_on(launch(o, p, stop)).unwrap()
 }
 
 /// The paper's push: position control, compliance while the force is outside the region, back.
@@ -134,15 +139,7 @@ fn parameter_services_over_zenoh() {
     let mut o = opts(30.0, iso.domain);
     o.lockstep = false;
     let (stop_tx, stop) = watch::channel(false);
-    let launched = std::thread::spawn(move || {
-        let p = resolve(&o).unwrap();
-        let rt = tokio::runtime::Builder::new_multi_thread()
-            .worker_threads(2)
-            .enable_all()
-            .build()
-            .unwrap();
-        rt.block_on(launch(&o, p, stop)).unwrap()
-    });
+    let launched = std::thread::spawn(move || run_until(&o, stop));
     let (ctx, _) = fjr_ros::context::create_mw_context(Some(iso.domain), None, "test").unwrap();
     let fjr_ros::mw::Context::Zenoh(ctx) = ctx else {
         panic!("RMW_IMPLEMENTATION=rmw_zenoh_cpp gives a Zenoh context")
@@ -226,31 +223,27 @@ fn parameter_services_over_zenoh() {
 #[test]
 fn a_late_latched_subscription_gets_the_held_sample_then_the_live_ones() {
     use fjr_msgs::StringMsg;
-    use fjr_ros::context::{create_mw_context, latched_qos};
+    use fjr_ros::context::{latched_qos, ToolNode};
+    use fjr_ros::names::NodeIdentity;
+    use fjr_ros::ros_args::RosArgs;
     use fjr_ros::topics::{publisher_abs, subscription_abs};
-    use ros2_client::{NodeName, NodeOptions};
     use std::time::{Duration, Instant};
     let Some(iso) = fjr_ros::isolated!() else {
         return;
     };
     zenoh_world();
-    let node = |ctx: &fjr_ros::mw::Context, name: &str| {
-        let opts = NodeOptions::new()
-            .enable_rosout(false)
-            .start_parameter_services(false);
-        ctx.new_node(NodeName::new("/", name).unwrap(), opts)
-            .unwrap()
+    // Each node in a session of its own, as two processes would have.
+    let node = |name: &str| {
+        let id = NodeIdentity::from_args(&RosArgs::default(), name, "/").unwrap();
+        ToolNode::new(Some(iso.domain), &id).unwrap()
     };
-    // Two sessions, as two processes would have.
-    let (ctx_a, _) = create_mw_context(Some(iso.domain), None, "publisher").unwrap();
-    let (ctx_b, _) = create_mw_context(Some(iso.domain), None, "subscriber").unwrap();
-    let mut a = node(&ctx_a, "latcher");
-    let publisher = publisher_abs::<StringMsg>(&mut a, "/latched", &latched_qos()).unwrap();
+    let mut a = node("latcher");
+    let publisher = publisher_abs::<StringMsg>(&mut a.node, "/latched", &latched_qos()).unwrap();
     publisher.publish("first".into()).unwrap();
     publisher.publish("held".into()).unwrap();
-    let mut b = node(&ctx_b, "late");
+    let mut b = node("late");
     let deep = latched_qos().history(ros2_client::qos::History::KeepLast { depth: 10000 });
-    let late = subscription_abs::<StringMsg>(&mut b, "/latched", &deep).unwrap();
+    let late = subscription_abs::<StringMsg>(&mut b.node, "/latched", &deep).unwrap();
     let next = |what: &str| {
         let deadline = Instant::now() + Duration::from_secs(30);
         loop {

@@ -883,32 +883,23 @@ class Bench:
             res["lockstep_launch_intra"] = self.lockstep_launch("9b_zenoh_lockstep_launch_intra", zenoh)
             res["lockstep_alone"] = self.lockstep_alone("9b_zenoh_lockstep_alone", res["lockstep_launch"].get(
                 "x_real_time"), zenoh)
-            runs = []
-            for n in self.args.scale_n:
-                self.log(f"zenoh scale: {n} pair(s), {self.args.scale_duration:g} s")
-                r = self.realtime(f"9c_zenoh_scale_{n}", pairs=n, duration=self.args.scale_duration, rmw=zenoh)
-                r["pass"] = r["missed_per_mille_max"] < self.args.threshold
-                runs.append(r)
-                if not r["pass"] and self.args.scale_stop_early:
-                    break
-            largest = 0
-            for r in runs:
-                if not r["pass"]:
-                    break
-                largest = r["pairs"]
-            res["scale"] = {"runs": runs, "largest_n_all_pass": largest, "threshold_per_mille": self.args.threshold}
+            res["scale"] = self.scale("9c_zenoh_scale", "zenoh scale", zenoh)
         finally:
             Proc.stop_all([router])
         return res
 
     def part_scale(self):
+        return self.scale("5_scale", "scale")
+
+    def scale(self, label, what, rmw=None):
+        """N pairs at once for each N of --scale-n, on `rmw` (None: DDS)."""
         runs = []
         for n in self.args.scale_n:
-            self.log(f"scale: {n} pair(s), {self.args.scale_duration:g} s")
-            r = self.realtime(f"5_scale_{n}", pairs=n, duration=self.args.scale_duration)
+            self.log(f"{what}: {n} pair(s), {self.args.scale_duration:g} s")
+            r = self.realtime(f"{label}_{n}", pairs=n, duration=self.args.scale_duration, rmw=rmw)
             r["pass"] = r["missed_per_mille_max"] < self.args.threshold
             runs.append(r)
-            self.log(f"scale: {n} pair(s): max missed {r['missed_per_mille_max']:.2f} ‰ "
+            self.log(f"{what}: {n} pair(s): max missed {r['missed_per_mille_max']:.2f} ‰ "
                      f"({'pass' if r['pass'] else 'FAIL'})")
             if not r["pass"] and self.args.scale_stop_early:
                 break

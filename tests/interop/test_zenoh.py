@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import BIN_DIR, PAPER, PYTHON, Q_D, REGULATION, REPO
+from conftest import BIN_DIR, PAPER, PYTHON, Q_D, REGULATION, REPO, poll_until
 
 ZENOH = {"RMW_IMPLEMENTATION": "rmw_zenoh_cpp"}
 # Jazzy's REP-2016 type hashes (share/<pkg>/msg/<Type>.json of the message packages).
@@ -88,15 +88,8 @@ class Seen:
 
 
 def wait_for(cond, timeout, what, procs):
-    end = time.monotonic() + timeout
-    while not cond():
-        for p in procs:
-            if not p.alive():
-                pytest.fail(f"{p.name} exited ({p.popen.returncode}) waiting for {what}:\n{p.stderr()[-3000:]}",
-                            pytrace=False)
-        if time.monotonic() > end:
-            pytest.fail(f"timed out after {timeout} s waiting for {what}", pytrace=False)
-        time.sleep(0.05)
+    """conftest's poll_until with nothing to poll: the SDK's callback threads fill what `cond` reads."""
+    poll_until(lambda: None, cond, timeout, what, procs)
 
 
 LOCKSTEP_T = 9.0  # through the paper's push (7-8.5 s) and back to vibration suppression
